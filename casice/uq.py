@@ -13,13 +13,14 @@ on the full-throttle descent, as the modal study does - and finds the loss-of-le
 exactly (the ice time at which the level trim needs the full throttle: a Newton solve with the
 ice time as unknown, the exact root of what :func:`casice.trim.max_exposure` bisects).
 
-:func:`run_uq` draws a scrambled Sobol' (Saltelli) design with SALib, evaluates it as Dask tasks
-(:mod:`casice.distributed`: serial, a LocalCluster or any scheduler, streamed to disk and
-resumable), and returns a :class:`UQResult`: the distribution of the loss-of-level-flight time,
-P(each mode at Level 1/2/3) against ice time, quantile bands of every modal parameter, Sobol
-first-order and total indices (SALib) of the loss-of-trim time and of the Dutch-roll and
-phugoid damping at 3 and 5 min, and the convergence of each estimate with N, with 95 %
-intervals. :func:`report_section` is the report's entry point.
+:func:`run_uq` draws a scrambled Sobol' (Saltelli) design (:mod:`scipy.stats.qmc`),
+evaluates it as Dask tasks (:mod:`casice.distributed`: serial, a LocalCluster or any scheduler,
+streamed to disk and resumable), and returns a :class:`UQResult`: the distribution of the
+loss-of-level-flight time, P(each mode at Level 1/2/3) against ice time, quantile bands of every
+modal parameter, Sobol first-order and total indices (numpy, the Saltelli/Jansen estimators) of
+the loss-of-trim time and of the Dutch-roll and phugoid damping at 3 and 5 min, and the
+convergence of each estimate with N, with 95 % intervals. :func:`report_section` is the report's
+entry point. None of it needs Dask or SALib: a serial run is plain numpy and scipy.
 """
 
 from __future__ import annotations
@@ -37,8 +38,6 @@ import numpy as np
 
 from .atmosphere import G0_M_S2
 from .distributed import (
-    DIST_HINT,
-    DistributedError,
     ModelSpec,
     dask_client,
     run_sweep,
@@ -703,9 +702,16 @@ def ishigami_indices(a: float = 7.0, b: float = 0.1) -> tuple[np.ndarray, np.nda
 
 # --------------------------------------------------------------------------- Sobol
 def sobol_design(n_base: int, d: int, seed: int) -> np.ndarray:
-    """Saltelli design on the unit cube (SALib, scrambled Sobol', no second order).
+    """Saltelli design on the unit cube: scrambled Sobol' points, no second-order rows.
 
-    Rows come in blocks of ``d + 2`` per base sample: A, the d mixed rows AB_i, then B.
+    A scrambled Sobol' sequence of dimension ``2 d`` (:class:`scipy.stats.qmc.Sobol`, LMS and
+    digital-shift scrambling) gives the base matrices A (its first d columns) and B (the last d).
+    Rows come in blocks of ``d + 2`` per base sample: A, the d mixed rows AB_i (A with column i
+    taken from B), then B - the radial design of Saltelli (2002) and Saltelli et al. (2010),
+    Comput. Phys. Commun. 181, 259, section 3. These are the rows SALib's
+    ``sobol.sample(problem, n_base, calc_second_order=False, scramble=True, seed=seed)`` draws
+    (``tests/test_sobol.py`` checks it where SALib is installed), so studies made with SALib
+    reproduce.
 
     Parameters
     ----------
@@ -714,19 +720,27 @@ def sobol_design(n_base: int, d: int, seed: int) -> np.ndarray:
     d
         Parameters.
     seed
-        Seed of the scrambling.
+        Seed of the scrambling (``scipy.stats.qmc.Sobol(seed=...)``).
+
+    Returns
+    -------
+    ndarray
+        ``(n_base * (d + 2), d)`` points in [0, 1).
     """
-    try:
-        from SALib.sample import sobol as sobol_sample
-    except ImportError:
-        raise DistributedError(f"Sobol indices need SALib: {DIST_HINT}") from None
     import warnings
 
-    problem = {"num_vars": d, "names": [f"x{i}" for i in range(d)], "bounds": [[0, 1]] * d}
+    from scipy.stats import qmc
+
+    n_base, d = int(n_base), int(d)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # SALib's note on N not a power of 2
-        return sobol_sample.sample(problem, int(n_base), calc_second_order=False,
-                                   scramble=True, seed=int(seed))
+        warnings.simplefilter("ignore")  # scipy's note on n not a power of 2
+        base = qmc.Sobol(d=2 * d, scramble=True, seed=int(seed)).random(n_base)
+    a, b = base[:, :d], base[:, d:]
+    rows = np.repeat(a[:, None, :], d + 2, axis=1)
+    rows[:, -1, :] = b
+    idx = np.arange(d)
+    rows[:, idx + 1, idx] = b
+    return rows.reshape(-1, d)
 
 
 @dataclass(frozen=True)
@@ -762,9 +776,43 @@ class SobolIndices:
         return [(self.names[i], float(self.ST[i]), float(self.ST_conf[i])) for i in order]
 
 
+#: Normal quantile of the 95 % bootstrap intervals (``scipy.stats.norm.ppf(0.975)``).
+_Z95 = 1.959963984540054
+
+
+def _saltelli_jansen(a: np.ndarray, ab: np.ndarray, b: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """First-order (Saltelli et al. 2010, Table 2 (b)) and total (Jansen 1999, Table 2 (f))
+    estimators on the standardised outputs of one or many resamples.
+
+    ``a`` and ``b`` are ``(n, ...)``, ``ab`` is ``(n, ..., d)``; the variance is that of A and B
+    pooled, per resample, and an output that does not vary has indices 0.
+    """
+    y = np.concatenate([a, b], axis=0)
+    var = np.var(y, axis=0)[..., None]
+    flat = np.ptp(y, axis=0)[..., None] <= np.finfo(float).eps
+    s1 = np.mean(b[..., None] * (ab - a[..., None]), axis=0)
+    st = 0.5 * np.mean((a[..., None] - ab) ** 2, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ok = ~flat & (var > np.finfo(float).eps)
+        return (np.where(ok, s1 / np.where(ok, var, 1.0), 0.0),
+                np.where(ok, st / np.where(ok, var, 1.0), 0.0))
+
+
 def sobol_indices(Y: np.ndarray, names: Sequence[str], output: str = "y", seed: int = 0,
                   num_resamples: int = 200) -> SobolIndices:
-    """Sobol indices (SALib, Saltelli/Jansen estimators) of outputs on a :func:`sobol_design`.
+    """Sobol first-order and total indices of one output on a :func:`sobol_design`, in numpy.
+
+    The estimators are Saltelli et al. (2010)'s first-order one,
+    ``S1_i = mean(f(B) (f(AB_i) - f(A))) / V``, and Jansen's total one,
+    ``ST_i = mean((f(A) - f(AB_i))^2) / (2 V)``, with V the variance of f(A) and f(B) pooled,
+    on outputs standardised by their mean and standard deviation; the 95 % intervals are
+    ``1.96`` times the standard deviation of the estimates over bootstrap resamples of the base
+    rows. These are the estimators of :func:`scipy.stats.sobol_indices` (``saltelli_2010``) and
+    of SALib's ``sobol.analyze`` (same seed: the same resamples); ``tests/test_sobol.py`` checks
+    the first against Ishigami's exact indices and both libraries. Written here because
+    :func:`scipy.stats.sobol_indices` needs a power-of-two sample, and a study drops the base
+    blocks in which any output is not finite.
 
     Parameters
     ----------
@@ -776,10 +824,9 @@ def sobol_indices(Y: np.ndarray, names: Sequence[str], output: str = "y", seed: 
     output
         Output key (for the record).
     seed, num_resamples
-        Bootstrap of the 95 % intervals.
+        Bootstrap of the 95 % intervals (resamples drawn with
+        ``numpy.random.default_rng(seed + 1)``).
     """
-    from SALib.analyze import sobol as sobol_analyze
-
     d = len(names)
     Y = np.asarray(Y, float).reshape(-1, d + 2)
     ok = np.all(np.isfinite(Y), axis=1)
@@ -791,16 +838,13 @@ def sobol_indices(Y: np.ndarray, names: Sequence[str], output: str = "y", seed: 
         z = np.zeros(d) if n >= 4 else nan
         return SobolIndices(output, tuple(names), z, z.copy(), z.copy(), z.copy(), n,
                             var if n else math.nan)
-    problem = {"num_vars": d, "names": list(names), "bounds": [[0, 1]] * d}
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        r = sobol_analyze.analyze(problem, Yb.ravel(), calc_second_order=False,
-                                  num_resamples=num_resamples, conf_level=0.95,
-                                  seed=int(seed) + 1)  # SALib leaves seed 0 unseeded
-    return SobolIndices(output, tuple(names), np.asarray(r["S1"]), np.asarray(r["S1_conf"]),
-                        np.asarray(r["ST"]), np.asarray(r["ST_conf"]), n, var)
+    Ys = (Yb - Yb.mean()) / Yb.std()
+    a, b, ab = Ys[:, 0], Ys[:, -1], Ys[:, 1:-1]
+    S1, ST = _saltelli_jansen(a, ab, b)
+    r = np.random.default_rng(int(seed) + 1).integers(n, size=(n, int(num_resamples)))
+    s1_r, st_r = _saltelli_jansen(a[r], ab[r], b[r])
+    return SobolIndices(output, tuple(names), S1, _Z95 * s1_r.std(axis=0, ddof=1), ST,
+                        _Z95 * st_r.std(axis=0, ddof=1), n, var)
 
 
 def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

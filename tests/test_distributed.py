@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.dist
 dd = pytest.importorskip("dask.distributed",
                          reason="needs the dist extra: pip install 'casice[dist]'")
 

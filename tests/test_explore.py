@@ -148,9 +148,9 @@ def test_cli_does_not_import_dash():
     assert out == "False"
 
 
+@pytest.mark.explore
 def test_cli_prints_url_and_warns_off_loopback(monkeypatch, capsys):
     """The command prints its URL; a non-loopback --host gets a warning (servers stubbed)."""
-    pytest.importorskip("dash")
     import casice.explore.server as server
     from casice.cli import main
 

@@ -47,8 +47,8 @@ def test_round_trip_position_attitude_speed():
     assert d2["climb_rate_ft_per_s"] == pytest.approx(0.0, abs=1e-5)
 
 
+@pytest.mark.fg
 def test_flightgear_python_struct_gives_the_same_bytes():
-    pytest.importorskip("flightgear_python")
     from flightgear_python.fdm_v24 import fdm_struct
 
     pose = fgnet.pose_from_state(_state(), np.r_[-0.02, -0.02, 0.05, -0.05, 0.01, 0.5, 0.5],

@@ -22,8 +22,9 @@ def test_report_files_exist(report):
     html = (report / "index.html").read_text()
     md = (report / "report.md").read_text()
     summary = json.loads((report / "data" / "summary.json").read_text())
-    for key, status in summary["stages"].items():
-        assert status == "ok", (key, status)
+    for key, status in summary["stages"].items():  # a default install has every section
+        assert status == "ok", (key, status, summary["skipped_stages"].get(key))
+    assert summary["skipped_stages"] == {}
     for title in ("The aircraft and the icing model", "Trim vs ice time",
                   "Comparison with the thesis", "Performance of this run"):
         assert title in html and title in md
@@ -152,12 +153,28 @@ def test_interrupted_run_exits_130_and_keeps_finished_stages(monkeypatch, tmp_pa
     assert not [p for p in tmp_path.rglob("*") if p.name.startswith(".")]
 
 
+#: The sections that genuinely cannot run for an aircraft, each with the start of its one-line
+#: reason (the Learjet 24 has neither the TU Delft textbook data nor stall tables).
+DOCUMENTED_SKIPS = {
+    "learjet24": {"textbook": "the TU Delft textbook models and the flight-test data are those "
+                              "of the Citation II",
+                  "encounter": "aircraft 'learjet24' has no stall tables"},
+    "lateral": {},
+}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("argv", [["--aircraft", "learjet24"], ["--icing", "lateral"]])
 def test_report_for_other_aircraft_and_presets(tmp_path, argv):
+    """Exactly the documented sections skip, each saying why in one line; the rest are ok."""
     assert main(["report", "--quick", "--out", str(tmp_path), *argv]) == 0
     summary = json.loads((tmp_path / "data" / "summary.json").read_text())
-    assert all(s in ("ok", "skipped") for s in summary["stages"].values())
+    expect = DOCUMENTED_SKIPS[argv[1]]
+    assert {k for k, s in summary["stages"].items() if s != "ok"} == set(expect)
+    assert set(summary["skipped_stages"]) == set(expect)
+    for key, start in expect.items():
+        assert summary["skipped_stages"][key].startswith(start), key
+        assert "\n" not in summary["skipped_stages"][key]
     assert (tmp_path / "index.html").stat().st_size > 10000
 
 

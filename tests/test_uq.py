@@ -24,10 +24,6 @@ from casice.uq import (
 _GQ = {k: i for i, (k, _, _) in enumerate(GRID_QUANTITIES)}
 
 
-def _needs_dist():
-    pytest.importorskip("SALib", reason="needs the dist extra: pip install 'casice[dist]'")
-
-
 @pytest.fixture(scope="module")
 def engine(citation):
     return UQEngine(citation)
@@ -121,7 +117,6 @@ def test_wilson_interval():
 
 
 def test_ishigami_sobol_indices_through_the_study_path():
-    _needs_dist()
     from casice.uq import sobol_sweep
 
     S1, ST = ishigami_indices()
@@ -138,7 +133,6 @@ def test_ishigami_sobol_indices_through_the_study_path():
 
 
 def test_small_study_and_report_section(citation, tmp_path):
-    _needs_dist()
     from casice.uq import report_section, run_uq
 
     cfg = load_uq_config().with_grid([0.0, 2.5, 3.0, 5.0, 7.5])
@@ -162,7 +156,6 @@ def test_small_study_and_report_section(citation, tmp_path):
 
 
 def test_cli_uq_serial(tmp_path, capsys):
-    _needs_dist()
     from casice.cli import main
 
     out = tmp_path / "uq"
@@ -194,7 +187,6 @@ def test_core_imports_without_the_dist_extra():
 def test_findings_are_checkable_against_their_numbers(citation):
     """The findings regenerate from their JSON numbers (casice.report.prose.verify); a changed
     probability no longer matches the text."""
-    _needs_dist()
     import copy
 
     from casice.report import prose
@@ -209,3 +201,23 @@ def test_findings_are_checkable_against_their_numbers(citation):
     changed = copy.deepcopy(numbers)
     changed["p_loss_3min"][0] = min(1.0, changed["p_loss_3min"][0] + 0.25)
     assert not prose.verify(said[1], {"numbers": changed, "index": 1})
+
+
+def test_cli_uq_without_dask_runs_serially_and_says_so(tmp_path):
+    """The default (a local Dask cluster) in an install without the dist extra: the study runs
+    serially, with one line saying so; asking for workers names the extra."""
+    out = tmp_path / "uq"
+    code = ("import sys; sys.modules['dask'] = None; sys.modules['distributed'] = None; "
+            "sys.modules['dask.distributed'] = None; from casice.cli import main; "
+            f"sys.exit(main(['uq', '--n', '8', '--quiet', '--no-plots', '--out', {str(out)!r}]))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.strip().splitlines()[0] == (
+        "casice: Dask is not installed (pip install 'casice[dist]'), so this runs serially in "
+        "this process (--workers 0)")
+    assert "P(level flight lost before 3 min) = " in r.stdout
+    assert (out / "uq_sobol.csv").exists()
+    code = code.replace("'--n', '8'", "'--n', '8', '--workers', '2'").replace(str(out),
+                                                                           str(tmp_path / "w"))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "pip install 'casice[dist]'" in r.stderr, r.stderr

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import os
+import sys
 from typing import Any
 
 from .common import bounded_float, bounded_int, range_help
@@ -16,7 +19,8 @@ def add_dist_options(p: argparse.ArgumentParser, default_out: str) -> None:
     g.add_argument("--workers", type=bounded_int("uq, sweep --workers", 0, 1024,
                                                  why="local Dask worker processes; 0 serial"),
                    default=None, metavar="N",
-                   help="worker processes of a local Dask cluster (default: one per core); "
+                   help="worker processes of a local Dask cluster (default: one per core; "
+                        "serial when Dask is not installed); "
                         "0 runs serially in this process without Dask; "
                         f"{range_help('uq, sweep --workers')}")
     g.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -40,14 +44,26 @@ def add_dist_options(p: argparse.ArgumentParser, default_out: str) -> None:
     g.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def dist_kwargs(args: argparse.Namespace) -> dict[str, Any]:
-    """Keyword arguments of :func:`casice.distributed.run_sweep` from the options."""
+def dist_kwargs(args: argparse.Namespace, announce: bool = False) -> dict[str, Any]:
+    """Keyword arguments of :func:`casice.distributed.run_sweep` from the options.
+
+    Without Dask and without ``--workers``/``--scheduler`` the run is serial (``workers=0``);
+    ``announce`` says so on stderr (when the run starts, not when the options are checked).
+    """
     from .common import CliError
 
     if args.workers is not None and args.workers < 0:
         raise CliError(f"--workers must be 0 (serial) or positive, got {args.workers}")
     if args.chunk_size is not None and args.chunk_size < 1:
         raise CliError(f"--chunk-size must be at least 1, got {args.chunk_size}")
-    return {"workers": args.workers, "scheduler": args.scheduler, "resume": args.resume,
+    workers = args.workers
+    if workers is None and args.scheduler is None and not os.environ.get(
+            "DASK_SCHEDULER_ADDRESS") and importlib.util.find_spec("distributed") is None:
+        # the default (a local cluster) without the dist extra: the same numbers, serially
+        if announce:
+            print("casice: Dask is not installed (pip install 'casice[dist]'), so this runs "
+                  "serially in this process (--workers 0)", file=sys.stderr)
+        workers = 0
+    return {"workers": workers, "scheduler": args.scheduler, "resume": args.resume,
             "chunk_size": args.chunk_size, "progress": not args.quiet,
             "connect_timeout_s": args.connect_timeout}

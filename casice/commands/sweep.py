@@ -94,7 +94,7 @@ def _run(args: argparse.Namespace) -> int:
         kernel, cols, key, first = ModesGridKernel(spec), MODES_GRID_COLUMNS, "grid", []
     try:
         res = run_sweep(kernel, items, out_dir=out / "chunks", label="casice sweep",
-                        **dist_kwargs(args))
+                        **dist_kwargs(args, announce=True))
     except DistributedError as exc:
         raise CliError(str(exc)) from None
     lines = [",".join([*first, *cols])]

@@ -64,7 +64,7 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     try:
         res = run_uq(spec, args.n, seed=args.seed, config=cfg, out_dir=out / "chunks",
-                     **dist_kwargs(args))
+                     **dist_kwargs(args, announce=True))
     except DistributedError as exc:
         raise CliError(str(exc)) from None
     res.write(out, plots=not args.no_plots)

@@ -198,6 +198,7 @@ def run_report(model: Model, out: str | Path, *, quick: bool = False,
                                "aircraft_class": aircraft_class, "category": category}
     sections: list[Section] = []
     failed: list[str] = []
+    skipped: dict[str, str] = {}  # stage key -> why it does not apply (one line)
     interrupted: str | None = None
     n = len(stage_list)
     say(f"casice report: {model.describe()} -> {out}/")
@@ -220,6 +221,7 @@ def run_report(model: Model, out: str | Path, *, quick: bool = False,
                 summary.update(st.summary(ctx, result))
         except StageSkipped as exc:
             sec.status = "skipped"
+            skipped[st.key] = str(exc)
             sec.p(f"This stage does not apply: {exc}")
         except KeyboardInterrupt:
             sec.status = "interrupted"
@@ -240,7 +242,8 @@ def run_report(model: Model, out: str | Path, *, quick: bool = False,
             sec.pre("".join(traceback.format_exception(exc)[-6:]))
             failed.append(st.key)
         sec.seconds = time.perf_counter() - t0
-        say(f"      {sec.status} ({sec.seconds:.1f} s)")
+        say(f"      {sec.status} ({sec.seconds:.1f} s)"
+            + (f": {skipped[st.key]}" if st.key in skipped else ""))
         if not interrupted and i < n:
             # an account of the finished stages after each one (plain text, fast): an
             # interrupt that ends the process before the closing documents leaves it
@@ -261,6 +264,7 @@ def run_report(model: Model, out: str | Path, *, quick: bool = False,
     summary["stages"] = {s.key: s.status for s in sections}
     summary["timings_s"] = {s.key: s.seconds for s in sections}
     summary["failed_stages"] = failed
+    summary["skipped_stages"] = skipped
     summary["interrupted_stage"] = interrupted
     title = f"casice icing study: {model.aircraft.title}"
     basis = grading_basis(aircraft_class, category)

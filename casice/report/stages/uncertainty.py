@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 from dataclasses import dataclass
 from typing import Any
 
 from .. import prose
-from ..context import ReportContext, StageSkipped
+from ..context import ReportContext
 from ..document import Section
 
 __all__ = ["UncertaintyResult", "compute", "summary", "write"]
@@ -37,10 +36,8 @@ class UncertaintyResult:
 
 
 def compute(ctx: ReportContext) -> UncertaintyResult:
-    """A small Monte Carlo and Sobol study, serial in this process (no Dask needed)."""
-    if importlib.util.find_spec("SALib") is None:
-        raise StageSkipped("the uncertainty study needs the dist extra "
-                           "(pip install 'casice[dist]': SALib for the Sobol indices)")
+    """A small Monte Carlo and Sobol study, serial in this process (numpy and scipy only: no
+    Dask, no SALib)."""
     from ...uq import report_section
 
     sec = report_section(ctx.model, quick=True, out_dir=ctx.figures_dir / "uq",
