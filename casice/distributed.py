@@ -43,6 +43,8 @@ __all__ = [
     "MIN_TASK_S",
     "MODES_GRID_COLUMNS",
     "SCENARIO_COLUMNS",
+    "CHUNK_FORMAT",
+    "ChunkMismatch",
     "DistributedError",
     "Kernel",
     "ModelSpec",
@@ -55,6 +57,7 @@ __all__ = [
     "require_dask",
     "run_sweep",
     "seed_cache",
+    "verify_chunk",
     "worker_cached",
 ]
 
@@ -172,7 +175,9 @@ class Kernel(Protocol):
     """What :func:`run_sweep` evaluates: picklable, hashable, and a pure function of a chunk.
 
     ``kernel(items)`` returns a dict of arrays whose first axis has ``len(items)`` entries.
-    ``cost_s`` is the expected time of one item [s] (sets the chunk size).
+    ``cost_s`` is the expected time of one item [s] (sets the chunk size). A kernel may also
+    define ``check_chunk(items, arrays) -> str | None``: why stored arrays cannot be the result
+    of ``items`` (None when they can), run on every chunk read on resume.
     """
 
     cost_s: float
@@ -256,6 +261,18 @@ class ModesGridKernel:
             out[i] = [row[c] for c in MODES_GRID_COLUMNS]
         return {"grid": out}
 
+    def check_chunk(self, items: Sequence[Any], arrays: dict[str, np.ndarray]) -> str | None:
+        """Why a stored chunk is not the result of ``items`` (None: it can be): the grid must
+        have one row per item, its columns, and each row's ice time, speed and altitude must
+        be its item's (the labels a table is written under)."""
+        g = arrays.get("grid")
+        if g is None or g.ndim != 2 or g.shape != (len(items), len(MODES_GRID_COLUMNS)):
+            return (f"holds a grid of shape {None if g is None else g.shape}, expected "
+                    f"{(len(items), len(MODES_GRID_COLUMNS))}")
+        if not np.array_equal(g[:, :3], np.asarray(items, float).reshape(-1, 3)):
+            return "holds rows whose ice time, speed or altitude are not its items'"
+        return None
+
 
 def modes_grid_items(ice_times_min: Sequence[float], speeds_m_s: Sequence[float],
                      altitudes_m: Sequence[float]) -> list[tuple[float, float, float]]:
@@ -307,7 +324,7 @@ class SweepResult:
     n_items, n_chunks, chunk_size : int
         Items, chunks and items per chunk (the last chunk may be shorter).
     resumed_chunks : int
-        Chunks read from an earlier, interrupted run instead of computed.
+        Chunks read (and verified) from an earlier, interrupted run instead of computed.
     wall_s : float
         Wall time of this call [s].
     task_s : ndarray
@@ -319,6 +336,10 @@ class SweepResult:
     task_cpu_s : ndarray
         CPU time of each chunk computed in this call [s]; ``task_cpu_s / task_s`` is the share
         of a core the worker got (below 1 on a shared machine).
+    recomputed_chunks : int
+        Chunk files found on resume that failed verification and were computed again.
+    notes : tuple of str
+        The one-line notices of this call (which file was recomputed and why).
     """
 
     data: dict[str, np.ndarray]
@@ -331,12 +352,23 @@ class SweepResult:
     workers: int
     out_dir: Path | None
     task_cpu_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    recomputed_chunks: int = 0
+    notes: tuple[str, ...] = ()
+
+    @property
+    def computed_chunks(self) -> int:
+        """Chunks computed in this call (recomputed ones included)."""
+        return self.n_chunks - self.resumed_chunks
 
     def summary(self) -> str:
-        """One line: items, chunks, workers, wall time and the median task time."""
+        """One line: items, chunks (verified, recomputed, computed), workers, wall time and
+        the median task time."""
         done = self.task_s[np.isfinite(self.task_s)]
         med = f", median task {np.median(done):.2f} s" if done.size else ""
-        res = f", {self.resumed_chunks} resumed" if self.resumed_chunks else ""
+        res = ""
+        if self.resumed_chunks or self.recomputed_chunks:
+            res = (f"; {self.resumed_chunks} verified, {self.recomputed_chunks} recomputed, "
+                   f"{self.computed_chunks - self.recomputed_chunks} computed")
         where = "serial" if self.workers == 0 else f"{self.workers} workers"
         return (f"{self.n_items} items in {self.n_chunks} chunks of {self.chunk_size} "
                 f"({where}{res}): {self.wall_s:.1f} s wall{med}")
@@ -360,6 +392,10 @@ def chunk_size_for(cost_s: float, n_items: int, min_task_s: float = MIN_TASK_S) 
 
 
 def _fingerprint(kernel: Any, items: Sequence[Any], chunk: int) -> str:
+    """The sweep's fingerprint (the manifest's): the kernel (with its model spec), the item
+    list and the chunk size. Its meaning is stable across versions: a run started by an older
+    casice is still recognised (its chunks, which carry no fingerprint of their own, are
+    recomputed)."""
     h = hashlib.sha256()
     h.update(repr(kernel).encode())
     h.update(pickle.dumps(list(items), protocol=4))
@@ -367,20 +403,141 @@ def _fingerprint(kernel: Any, items: Sequence[Any], chunk: int) -> str:
     return h.hexdigest()
 
 
+#: Format tag of a chunk file's metadata entry (``__casice_chunk__`` in the ``.npz``).
+CHUNK_FORMAT = "casice-chunk/1"
+_META = "__casice_chunk__"
+#: Largest chunk file read on resume [bytes]: a chunk holds a few thousand rows of a few dozen
+#: floats (a 2000-aircraft uq chunk of 21 ice times x 20 columns is 7 MB); anything far larger
+#: is not one of ours and is not decompressed into memory.
+MAX_CHUNK_BYTES = 1 << 30
+
+
+def _items_digest(items: Sequence[Any]) -> str:
+    return hashlib.sha256(pickle.dumps(list(items), protocol=4)).hexdigest()
+
+
+def _arrays_checksum(arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 of the arrays: each name, dtype, shape and bytes (C order), names sorted."""
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        a = np.ascontiguousarray(arrays[k])
+        h.update(k.encode())
+        h.update(a.dtype.str.encode())
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _chunk_meta(fp: str, j: int, a: int, b: int, items: Sequence[Any],
+                arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    return {"format": CHUNK_FORMAT, "sweep": fp, "chunk": j, "start": a, "stop": b,
+            "rows": b - a, "items_sha256": _items_digest(items),
+            "arrays_sha256": _arrays_checksum(arrays)}
+
+
 def _chunk_path(d: Path, i: int) -> Path:
     return d / f"chunk-{i:06d}.npz"
 
 
-def _save_chunk(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """One chunk's arrays as ``.npz``, atomically (temporary file, then ``os.replace``)."""
+def _save_chunk(path: Path, arrays: dict[str, np.ndarray],
+                meta: dict[str, Any] | None = None) -> None:
+    """One chunk's arrays (and its metadata) as ``.npz``, atomically (temporary file, then
+    ``os.replace``)."""
     buf = io.BytesIO()
-    np.savez(buf, **arrays)
+    extra = {} if meta is None else {_META: np.array(json.dumps(meta, sort_keys=True))}
+    np.savez(buf, **arrays, **extra)
     atomic_write_bytes(path, buf.getvalue())
 
 
 def _load_chunk(path: Path) -> dict[str, np.ndarray]:
+    """A chunk's arrays, metadata entry included (raises on an unreadable file)."""
     with np.load(path, allow_pickle=False) as z:
         return {k: z[k] for k in z.files}
+
+
+class ChunkMismatch(Exception):
+    """A chunk file that cannot be used: its message says why, without the file name."""
+
+
+def verify_chunk(path: Path, kernel: Any, fp: str, j: int, a: int, b: int,
+                 items: Sequence[Any]) -> dict[str, np.ndarray]:
+    """The arrays of chunk ``j`` (items ``a:b``) read from ``path``, checked against this run.
+
+    Checks, in order: the file is a readable ``.npz`` of sane size; it carries casice chunk
+    metadata of the known format; the metadata's sweep fingerprint, chunk index, index range,
+    row count and item digest are this run's; every array has ``b - a`` rows and the arrays'
+    checksum is the one written with them; the kernel's own check (``check_chunk``, when it
+    has one) passes.
+
+    Raises
+    ------
+    ChunkMismatch
+        The first check that fails, in words (one line, without the file name).
+    """
+    import zipfile
+    import zlib
+
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise ChunkMismatch(f"cannot be read ({exc.strerror or type(exc).__name__})") from None
+    if size == 0:
+        raise ChunkMismatch("is empty")
+    if size > MAX_CHUNK_BYTES:
+        raise ChunkMismatch(f"is {size} bytes, more than any chunk ({MAX_CHUNK_BYTES})")
+    try:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise ChunkMismatch("is not a chunk file (a bare .npy array, not an .npz archive)")
+        with z:
+            total = sum(i.file_size for i in z.zip.infolist())
+            if total > MAX_CHUNK_BYTES:
+                raise ChunkMismatch(f"would unpack to {total} bytes, more than any chunk")
+            raw = {k: z[k] for k in z.files}
+    except ChunkMismatch:
+        raise
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error,
+            NotImplementedError, RuntimeError) as exc:
+        why = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
+        raise ChunkMismatch(f"is not a readable .npz archive ({type(exc).__name__}: "
+                            f"{why})") from None
+    if _META not in raw:
+        raise ChunkMismatch("carries no chunk fingerprint (written by an older casice or "
+                            "another program)")
+    try:
+        meta = json.loads(str(raw.pop(_META)[()]))
+        if not isinstance(meta, dict):
+            raise ValueError
+    except (ValueError, TypeError, IndexError):
+        raise ChunkMismatch("has an unreadable chunk fingerprint") from None
+    if meta.get("format") != CHUNK_FORMAT:
+        raise ChunkMismatch(f"has chunk format {meta.get('format')!r}, expected "
+                            f"{CHUNK_FORMAT!r}")
+    if meta.get("sweep") != fp:
+        raise ChunkMismatch("belongs to another sweep (its kernel, model, grid or chunk size "
+                            "differ from this run's)")
+    if (meta.get("chunk"), meta.get("start"), meta.get("stop")) != (j, a, b):
+        raise ChunkMismatch(f"holds chunk {meta.get('chunk')!r} (items {meta.get('start')!r}"
+                            f" to {meta.get('stop')!r}), not chunk {j} (items {a} to {b})")
+    if meta.get("rows") != b - a:
+        raise ChunkMismatch(f"says {meta.get('rows')!r} rows, chunk {j} has {b - a}")
+    if meta.get("items_sha256") != _items_digest(items):
+        raise ChunkMismatch("was computed on other items than this run's")
+    if not raw:
+        raise ChunkMismatch("holds no arrays")
+    for k, v in raw.items():
+        if v.ndim == 0 or v.shape[0] != b - a:
+            raise ChunkMismatch(f"array {k!r} has {v.shape[0] if v.ndim else 0} rows, "
+                                f"expected {b - a}")
+    if meta.get("arrays_sha256") != _arrays_checksum(raw):
+        raise ChunkMismatch("is damaged (its arrays' checksum does not match the one written "
+                            "with them)")
+    check = getattr(kernel, "check_chunk", None)
+    if check is not None:
+        why = check(items, raw)
+        if why:
+            raise ChunkMismatch(why)
+    return raw
 
 
 def _run_chunk(kernel: Any, items: Sequence[Any]
@@ -528,7 +685,8 @@ def run_sweep(kernel: Kernel, items: Sequence[Any], *, workers: int | None = Non
               chunk_size: int | None = None, min_task_s: float = MIN_TASK_S,
               progress: bool = True, label: str = "casice",
               on_chunk: Callable[[int, int], None] | None = None,
-              connect_timeout_s: float = 10.0) -> SweepResult:
+              connect_timeout_s: float = 10.0,
+              on_notice: Callable[[str], None] | None = None) -> SweepResult:
     """Evaluate ``kernel`` on ``items`` in chunks, serially or on Dask, streaming to disk.
 
     Parameters
@@ -551,7 +709,10 @@ def run_sweep(kernel: Kernel, items: Sequence[Any], *, workers: int | None = Non
         each written atomically as it completes. None keeps the results in memory only.
     resume
         Continue the run in ``out_dir`` (same kernel, items and chunk size): finished chunks are
-        read, not recomputed. Without it a folder that already holds a run is refused.
+        verified (:func:`verify_chunk`: the sweep's fingerprint, the chunk's index range, its
+        row count and its arrays' checksum) and read, not recomputed; a chunk that fails a
+        check is recomputed, with one line naming the file. Without it a folder that already
+        holds a run is refused.
     chunk_size
         Items per task; default :func:`chunk_size_for` the kernel's ``cost_s`` and
         ``min_task_s``.
@@ -566,6 +727,9 @@ def run_sweep(kernel: Kernel, items: Sequence[Any], *, workers: int | None = Non
         interrupt a run or kill a worker).
     connect_timeout_s
         How long to try an address before giving up [s].
+    on_notice
+        Called with each one-line notice (a chunk recomputed on resume); default: printed on
+        stderr.
 
     Returns
     -------
@@ -590,12 +754,13 @@ def run_sweep(kernel: Kernel, items: Sequence[Any], *, workers: int | None = Non
     task_s = np.full(n_chunks, np.nan)
     task_cpu_s = np.full(n_chunks, np.nan)
     d = Path(out_dir) if out_dir is not None else None
-    resumed = 0
+    notes: list[str] = []
+    recomputed = 0
+    fp = _fingerprint(kernel, items, chunk) if d is not None else ""
     if d is not None:
-        fp = _fingerprint(kernel, items, chunk)
         man = d / "manifest.json"
-        if man.exists():
-            old = json.loads(man.read_text(encoding="utf-8"))
+        if man.exists() or man.is_symlink():
+            old = _read_manifest(man)
             if not resume:
                 raise DistributedError(f"{d} already holds a run ({old.get('n_chunks')} chunks); "
                                        "resume it with --resume or choose another output folder")
@@ -604,25 +769,32 @@ def run_sweep(kernel: Kernel, items: Sequence[Any], *, workers: int | None = Non
                                        "or chunk size); cannot resume it with these settings")
             for j in range(n_chunks):
                 p = _chunk_path(d, j)
-                if p.exists():
-                    try:
-                        results[j] = _load_chunk(p)
-                        resumed += 1
-                    except (OSError, ValueError):
-                        results[j] = None  # unreadable: recompute
+                if not (p.exists() or p.is_symlink()):
+                    continue
+                a, b = bounds[j]
+                try:
+                    results[j] = verify_chunk(p, kernel, fp, j, a, b, items[a:b])
+                except ChunkMismatch as exc:
+                    recomputed += 1
+                    msg = f"{label}: {p} {exc}; recomputing it"
+                    notes.append(msg)
+                    (on_notice or _print_notice)(msg)
         else:
             d.mkdir(parents=True, exist_ok=True)
             text = json.dumps({"fingerprint": fp, "kernel": repr(kernel), "n_items": n,
                                "chunk_size": chunk, "n_chunks": n_chunks,
+                               "chunk_format": CHUNK_FORMAT,
                                "created": time.strftime("%Y-%m-%dT%H:%M:%S")}, indent=2)
             atomic_write_text(man, text + "\n")
+    resumed = sum(r is not None for r in results)
     todo = [j for j in range(n_chunks) if results[j] is None]
     t0 = time.perf_counter()
     bar = _Progress(n_chunks, n_chunks - len(todo), label, progress)
 
     def store(j: int, arrays: dict[str, np.ndarray], dt: float, cpu: float) -> None:
         if d is not None:
-            _save_chunk(_chunk_path(d, j), arrays)
+            a, b = bounds[j]
+            _save_chunk(_chunk_path(d, j), arrays, _chunk_meta(fp, j, a, b, items[a:b], arrays))
         results[j] = arrays
         task_s[j], task_cpu_s[j] = dt, cpu
         bar.step()
@@ -641,9 +813,44 @@ def run_sweep(kernel: Kernel, items: Sequence[Any], *, workers: int | None = Non
                                 connect_timeout_s, d)
     finally:
         bar.close()
-    data = _concat([r for r in results if r is not None]) if n else {}
+    missing = [j for j in range(n_chunks) if results[j] is None]
+    if missing:  # never a result with holes (a kernel or scheduler that dropped a chunk)
+        raise DistributedError(f"chunk {missing[0]} of {n_chunks} was never computed; "
+                               f"{_kept(d, n_chunks - len(missing), n_chunks)}")
+    data = _concat(results) if n else {}  # type: ignore[arg-type]
+    rows = {k: v.shape[0] for k, v in data.items()}
+    if any(r != n for r in rows.values()):
+        raise DistributedError(f"the chunks hold {rows} rows, expected {n}; "
+                               f"{_kept(d, n_chunks, n_chunks)}")
     return SweepResult(data, n, n_chunks, chunk, resumed, time.perf_counter() - t0, task_s,
-                       used, d, task_cpu_s)
+                       used, d, task_cpu_s, recomputed, tuple(notes))
+
+
+def _print_notice(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _read_manifest(man: Path) -> dict[str, Any]:
+    """The run's manifest, or a one-line :class:`DistributedError` naming the file."""
+    hint = "delete the folder or choose another output folder"
+    try:
+        if man.stat().st_size > 1 << 20:
+            raise DistributedError(f"{man}: not a casice manifest (over 1 MB); {hint}")
+        text = man.read_text(encoding="utf-8")
+    except DistributedError:
+        raise
+    except UnicodeDecodeError:
+        raise DistributedError(f"{man}: damaged manifest (not UTF-8 text); {hint}") from None
+    except OSError as exc:
+        raise DistributedError(f"{man}: cannot read the manifest "
+                               f"({exc.strerror or type(exc).__name__}); {hint}") from None
+    try:
+        old = json.loads(text)
+    except ValueError as exc:
+        raise DistributedError(f"{man}: damaged manifest (not JSON: {exc}); {hint}") from None
+    if not isinstance(old, dict) or not isinstance(old.get("fingerprint"), str):
+        raise DistributedError(f"{man}: damaged manifest (no 'fingerprint' string); {hint}")
+    return old
 
 
 def _kept(d: Path | None, done: int, total: int) -> str:

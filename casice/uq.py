@@ -1228,7 +1228,12 @@ def run_uq(model: Any = None, n: int = 2000, *, seed: int = 0,
     res = UQResult(cfg, spec.model().describe(), int(seed), nb, sw.X[sw.mc_rows],
                    r_full.data["scalars"], r_full.data["grid"], nom_s, nom_g, sob, [],
                    {"wall_s": time.perf_counter() - t0, "full": r_full.summary(),
-                    "sobol": r_sc.summary(), "workers": max(r_full.workers, r_sc.workers)})
+                    "sobol": r_sc.summary(), "workers": max(r_full.workers, r_sc.workers),
+                    "chunks": {"verified": r_full.resumed_chunks + r_sc.resumed_chunks,
+                               "recomputed": r_full.recomputed_chunks + r_sc.recomputed_chunks,
+                               "computed": (r_full.computed_chunks + r_sc.computed_chunks
+                                            - r_full.recomputed_chunks
+                                            - r_sc.recomputed_chunks)}})
     conv = _convergence(res, Y, names, keys, seed)
     from dataclasses import replace
 

@@ -82,8 +82,11 @@ def _run(args: argparse.Namespace) -> int:
     print(f"P(Dutch roll Level >= 2 at 5 min) = {_f(p)}  (95 % interval {_f(lo)}-{_f(hi)})")
     for s in res.sentences()[:1] + res.sentences()[3:]:  # the P lines are printed above
         print(s)
+    ch = res.timing["chunks"]
     print(f"{res.n} aircraft + {res.n_base * len(cfg.names)} Sobol evaluations in "
-          f"{res.timing['wall_s']:.0f} s; tables and figures in {out}", file=sys.stderr)
+          f"{res.timing['wall_s']:.0f} s (chunks: {ch['verified']} verified, "
+          f"{ch['recomputed']} recomputed, {ch['computed']} computed); tables and figures in "
+          f"{out}", file=sys.stderr)
     return 0
 
 
