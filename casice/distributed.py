@@ -54,6 +54,7 @@ __all__ = [
     "chunk_size_for",
     "dask_client",
     "modes_grid_items",
+    "probe_scheduler",
     "require_dask",
     "run_sweep",
     "seed_cache",
@@ -597,6 +598,119 @@ class _Progress:
             sys.stderr.write("\n")
 
 
+#: Largest Dask handshake accepted from a peer [bytes]. A scheduler's handshake is one small
+#: msgpack map (58 bytes from Dask 2026.11: compression, Python version, pickle protocol); the
+#: cap keeps a peer that is not Dask from making this process allocate what its first eight
+#: bytes say (garbage read as a length asked for 3 EiB).
+MAX_HANDSHAKE_BYTES = 64 * 1024
+
+
+def _split_address(address: str) -> tuple[str, str, int] | None:
+    """``(scheme, host, port)`` of a Dask address, or None when it has no host:port."""
+    scheme, _, rest = address.rpartition("://")
+    scheme = scheme or "tcp"
+    host, sep, port = rest.rpartition(":")
+    if not sep or not port.isdigit():
+        return None
+    return scheme, host.strip("[]") or "127.0.0.1", int(port)
+
+
+def probe_scheduler(address: str, timeout_s: float) -> None:
+    """Check that ``address`` answers like a Dask scheduler, within ``timeout_s`` in all.
+
+    Connects with a plain socket and reads the handshake a Dask server sends first (an
+    8-byte length, the frame prelude, msgpack frames), reading at most
+    :data:`MAX_HANDSHAKE_BYTES` whatever the peer claims. Only ``tcp://`` addresses are
+    probed (TLS and other transports are left to Dask).
+
+    Raises
+    ------
+    DistributedError
+        One line naming the address and what was wrong: refused or unreachable, silent (an
+        HTTP server or another service waits for a request), closed, or bytes that are not
+        a Dask handshake.
+    """
+    import select
+    import socket
+    import struct
+
+    parts = _split_address(address)
+    if parts is None:
+        raise DistributedError(f"--scheduler {address!r} is not an address like "
+                               "tcp://host:8786")
+    scheme, host, port = parts
+    if scheme != "tcp":
+        return
+    deadline = time.monotonic() + timeout_s
+    hint = ("is `dask scheduler` running there, and the address (--scheduler / "
+            "DASK_SCHEDULER_ADDRESS) right?")
+
+    def left() -> float:
+        return max(0.0, deadline - time.monotonic())
+
+    try:
+        sock = socket.create_connection((host, port), timeout=max(left(), 1e-3))
+    except (OSError, TimeoutError) as exc:
+        raise DistributedError(
+            f"cannot reach the Dask scheduler at {address} within {timeout_s:g} s "
+            f"({type(exc).__name__}); {hint}") from None
+
+    def read(n: int) -> bytes:
+        buf = b""
+        while len(buf) < n:
+            t = left()
+            if t <= 0 or not select.select([sock], [], [], t)[0]:
+                got = (f"sent {len(buf)} bytes of its handshake" if buf else
+                       "sent nothing")
+                raise DistributedError(
+                    f"{address} accepted the connection but {got} within {timeout_s:g} s: "
+                    f"not a Dask scheduler (an HTTP server or another service?); {hint}")
+            try:
+                more = sock.recv(min(n - len(buf), 65536))
+            except OSError as exc:
+                raise DistributedError(f"{address} dropped the connection during the Dask "
+                                       f"handshake ({type(exc).__name__}); {hint}") from None
+            if not more:
+                raise DistributedError(f"{address} closed the connection after {len(buf)} "
+                                       f"bytes: not a Dask scheduler; {hint}")
+            buf += more
+        return buf
+
+    def bad(what: str) -> DistributedError:
+        return DistributedError(f"{address} answered with bytes that are not a Dask handshake "
+                                f"({what}); {hint}")
+
+    try:
+        head = read(8)
+        if head[:4] in (b"HTTP", b"SSH-", b"220 ", b"<htm", b"<!DO"):
+            raise bad(f"it starts {head[:8]!r}")
+        (size,) = struct.unpack("<Q", head)
+        if not 16 <= size <= MAX_HANDSHAKE_BYTES:
+            raise bad(f"a first message of {size} bytes; a handshake is under "
+                      f"{MAX_HANDSHAKE_BYTES} bytes")
+        body = read(size)
+    finally:
+        sock.close()
+    (n_frames,) = struct.unpack_from("<Q", body)
+    if not 1 <= n_frames <= (size - 8) // 8:
+        raise bad(f"{n_frames} frames in {size} bytes")
+    lengths = struct.unpack_from(f"<{n_frames}Q", body, 8)
+    off = 8 * (1 + n_frames)
+    if sum(lengths) != size - off:
+        raise bad("frame lengths that do not add up")
+    import msgpack
+
+    for n in lengths:
+        try:
+            msg = msgpack.loads(body[off:off + n], raw=False)
+        except Exception:  # noqa: BLE001 - any decoding failure means "not Dask"
+            msg = None
+        if isinstance(msg, dict):
+            return
+        off += n
+    raise bad("no msgpack map in its frames")
+
+
 def _connect(scheduler: Any, workers: int | None, connect_timeout_s: float
              ) -> tuple[Any, Any, bool]:
     """A Dask client: given, on a cluster object, at an address, or on a new LocalCluster.
@@ -619,8 +733,14 @@ def _connect(scheduler: Any, workers: int | None, connect_timeout_s: float
                                   dashboard_address=":0", silence_logs=logging.ERROR)
         return dd.Client(cluster), cluster, True
     if isinstance(scheduler, str):
+        import dask
+
+        t0 = time.monotonic()
+        probe_scheduler(scheduler, connect_timeout_s)
+        rest = max(connect_timeout_s - (time.monotonic() - t0), 0.5)
         try:
-            client = dd.Client(scheduler, timeout=f"{connect_timeout_s}s")
+            with dask.config.set({"distributed.comm.timeouts.connect": f"{rest}s"}):
+                client = dd.Client(scheduler, timeout=f"{rest}s")
         except (OSError, TimeoutError) as exc:
             raise DistributedError(
                 f"cannot reach the Dask scheduler at {scheduler} within "
