@@ -42,6 +42,7 @@ import casadi as ca
 import numpy as np
 from scipy.linalg.lapack import dgesv
 
+from .fileio import atomic_write_bytes, atomic_write_text
 from .symbolic_model import Model
 from .trim import (
     _GAMMA_MAX_RAD,
@@ -69,6 +70,7 @@ __all__ = [
     "GRID_AXES",
     "GRID_VARIABLES",
     "TrimGrid",
+    "TrimGridError",
     "trim_grid",
 ]
 
@@ -706,20 +708,25 @@ class TrimGrid:
         return out
 
     def _meta(self) -> dict[str, Any]:
+        d = self.data
         return {
             "format": "casice-trim-grid", "version": 1, "dims": list(self.dims),
-            "coords": {d: self.coords[d].tolist() for d in self.dims},
-            "units": {**{d: GRID_AXES[d] for d in self.dims},
+            "coords": {k: self.coords[k].tolist() for k in self.dims},
+            "units": {**{k: GRID_AXES[k] for k in self.dims},
                       **{k: v[0] for k, v in GRID_VARIABLES.items()}},
             "descriptions": {k: v[1] for k, v in GRID_VARIABLES.items()},
             "condition": self.condition, "complete": self.complete, "seconds": self.seconds,
             "shape": list(self.shape),
+            "counts": {k: int(np.sum(d[k])) for k in _COUNTED},
         }
 
     def save(self, path: str | Path) -> tuple[Path, Path]:
         """Write ``<path>.npz`` (every variable, states ``x``, inputs ``u``, the limit-free
         equilibria ``z_relaxed``) and ``<path>.json`` (dimensions, coordinates, units,
-        condition). Returns both paths."""
+        condition, the solved/trimmed/feasible/fallback counts), each atomically. Returns
+        both paths."""
+        import io
+
         base = Path(path)
         if base.suffix in (".npz", ".json"):
             base = base.with_suffix("")
@@ -727,24 +734,45 @@ class TrimGrid:
         arrays = {k: v for k, v in self.data.items() if not k.startswith("_")}
         arrays.update({f"coord_{d}": self.coords[d] for d in self.dims})
         npz, meta = base.with_suffix(".npz"), base.with_suffix(".json")
-        np.savez_compressed(npz, **arrays)
-        meta.write_text(json.dumps(self._meta(), indent=2, default=_json_default) + "\n")
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        atomic_write_bytes(npz, buf.getvalue())
+        atomic_write_text(meta, json.dumps(self._meta(), indent=2, default=_json_default)
+                          + "\n")
         return npz, meta
 
     @classmethod
     def load(cls, path: str | Path) -> TrimGrid:
-        """Read a grid written by :meth:`save` (arrays only: :meth:`result` needs a model)."""
+        """Read a grid written by :meth:`save` (arrays only: :meth:`result` needs a model),
+        checked throughout.
+
+        The sidecar's schema (format, version, dims, coords, shape, complete, seconds,
+        condition, counts), every array's presence, dtype and shape against the dims, the
+        coordinates (finite, distinct, those of the sidecar, in the range of their axis),
+        and the arrays' consistency (trimmed is feasible or fallback, only solved points are
+        trimmed, a trimmed point has finite states and inputs and an untrimmed one none, a
+        complete grid has every point solved, the sidecar's counts are the arrays').
+
+        Raises
+        ------
+        TrimGridError
+            One line naming the file and the field of the first check that fails.
+        """
         base = Path(path)
         if base.suffix in (".npz", ".json"):
             base = base.with_suffix("")
-        meta = json.loads(base.with_suffix(".json").read_text())
-        if meta.get("format") != "casice-trim-grid":
-            raise ValueError(f"{base.with_suffix('.json')} is not a casice trim grid")
-        with np.load(base.with_suffix(".npz")) as f:
-            data = {k: f[k] for k in f.files if not k.startswith("coord_")}
-            coords = {d: f[f"coord_{d}"] for d in meta["dims"]}
-        return cls(tuple(meta["dims"]), coords, meta["condition"], data,
-                   bool(meta["complete"]), float(meta["seconds"]))
+        mpath, npath = base.with_suffix(".json"), base.with_suffix(".npz")
+        meta = _read_sidecar(mpath)
+        dims, coords, shape = _check_sidecar(mpath, meta)
+        data, ncoords = _read_arrays(npath, dims, shape)
+        for d in dims:
+            if not np.array_equal(ncoords[d], coords[d]):
+                raise TrimGridError(npath, f"coord_{d}", "differs from the sidecar's "
+                                    f"coords.{d} ({ncoords[d].tolist()} vs "
+                                    f"{coords[d].tolist()})")
+        _check_consistency(npath, mpath, meta, data)
+        return cls(dims, coords, meta["condition"], data, meta["complete"],
+                   float(meta["seconds"]))
 
     def to_csv(self, path: str | Path) -> Path:
         """Write the long table: one row per point, its coordinates and every variable."""
@@ -795,6 +823,229 @@ class TrimGrid:
                 f"{int(np.sum(self.data['feasible']))} trimmed"
                 + (f", {fb} on the fallback" if "fallback" in self._points or fb else "")
                 + (f"; binding: {txt}" if txt else ""))
+
+
+class TrimGridError(ValueError):
+    """A saved trim map that cannot be read or does not hold together: one line naming the
+    file and the field.
+
+    Attributes
+    ----------
+    path : Path
+        The file (the ``.json`` sidecar or the ``.npz`` arrays).
+    field : str
+        The sidecar key or array name (``"complete"``, ``"coords.speed_m_s"``, ``"x"``), or
+        ``"file"`` for the file as a whole.
+    """
+
+    def __init__(self, path: Path, field: str, what: str):
+        self.path, self.field = Path(path), field
+        super().__init__(f"{path}: {field}: {what}")
+
+
+#: Boolean arrays whose counts the sidecar records.
+_COUNTED = ("solved", "trimmed", "feasible", "fallback")
+#: Arrays of a saved grid: name -> (dtype kind, trailing shape). Kinds: b bool, f float,
+#: U text.
+_SAVED: dict[str, tuple[str, tuple[int, ...]]] = {
+    "solved": ("b", ()), "feasible": ("b", ()), "fallback": ("b", ()), "trimmed": ("b", ()),
+    "x": ("f", (12,)), "u": ("f", (7,)), "turn_rate_rad_s": ("f", ()), "gamma_rad": ("f", ()),
+    "residual": ("f", ()), "load_factor": ("f", ()), "solver": ("U", ()),
+    "z_relaxed": ("f", (_NZ,)), "binding": ("U", ()), "required": ("f", ()),
+    "limit": ("f", ()), "exceedance": ("f", ()), "fallback_binding": ("U", ()),
+}
+#: Largest sidecar read [bytes] (a million-point grid's sidecar is a few MB of coordinates).
+_MAX_SIDECAR_BYTES = 64 << 20
+#: Largest grid loaded [points]: the CLI's own cap is 200,000; a file claiming far more is
+#: not allocated.
+_MAX_LOAD_POINTS = 50_000_000
+#: Valid coordinate range of each axis (inclusive bounds; the physical meaning of the axis).
+_AXIS_RANGES: dict[str, tuple[float, float]] = {
+    "t_ice_min": (0.0, math.inf), "speed_m_s": (0.0, math.inf), "altitude_m": (-1000.0, 30000.0),
+    "mass_kg": (0.0, math.inf), "bank_deg": (-90.0, 90.0), "gamma_deg": (-90.0, 90.0),
+}
+
+
+def _read_sidecar(mpath: Path) -> dict[str, Any]:
+    try:
+        size = mpath.stat().st_size
+        if size > _MAX_SIDECAR_BYTES:
+            raise TrimGridError(mpath, "file", f"{size} bytes, more than a trim-map sidecar")
+        text = mpath.read_bytes().decode("utf-8")
+    except TrimGridError:
+        raise
+    except FileNotFoundError:
+        raise TrimGridError(mpath, "file", "not found (a trim map is a .json sidecar beside "
+                            "its .npz)") from None
+    except UnicodeDecodeError:
+        raise TrimGridError(mpath, "file", "not UTF-8 text") from None
+    except OSError as exc:
+        raise TrimGridError(mpath, "file", f"cannot be read "
+                            f"({exc.strerror or type(exc).__name__})") from None
+    try:
+        meta = json.loads(text)
+    except ValueError as exc:
+        raise TrimGridError(mpath, "file", f"not JSON ({exc})") from None
+    except RecursionError:
+        raise TrimGridError(mpath, "file", "not JSON (nested too deeply)") from None
+    if not isinstance(meta, dict):
+        raise TrimGridError(mpath, "file", f"must be a JSON object, got "
+                            f"{type(meta).__name__}")
+    return meta
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_sidecar(mpath: Path, meta: dict[str, Any]
+                   ) -> tuple[tuple[str, ...], dict[str, np.ndarray], tuple[int, ...]]:
+    def fail(field: str, what: str) -> TrimGridError:
+        return TrimGridError(mpath, field, what)
+
+    if meta.get("format") != "casice-trim-grid":
+        raise fail("format", f"must be 'casice-trim-grid' (not a casice trim map), got "
+                             f"{meta.get('format')!r}")
+    if meta.get("version") != 1 or isinstance(meta.get("version"), bool):
+        raise fail("version", f"must be 1 (the version this casice writes), got "
+                              f"{meta.get('version')!r}")
+    dims = meta.get("dims")
+    if (not isinstance(dims, list) or not dims
+            or not all(isinstance(d, str) and d in GRID_AXES for d in dims)):
+        raise fail("dims", f"must be a non-empty list of axes from {', '.join(GRID_AXES)}, "
+                           f"got {dims!r}")
+    if len(set(dims)) != len(dims):
+        raise fail("dims", f"names an axis twice: {dims!r}")
+    craw = meta.get("coords")
+    if not isinstance(craw, dict):
+        raise fail("coords", f"must be an object of axis -> values, got {craw!r:.60}")
+    extra = sorted(set(craw) - set(dims))
+    if extra:
+        raise fail("coords", f"has axes {extra} that are not in dims {dims}")
+    coords: dict[str, np.ndarray] = {}
+    for d in dims:
+        v = craw.get(d)
+        if not isinstance(v, list) or not v or not all(_is_num(x) for x in v):
+            raise fail(f"coords.{d}", f"must be a non-empty list of numbers, got {v!r:.60}")
+        a = np.asarray(v, dtype=float)
+        if not np.all(np.isfinite(a)):
+            raise fail(f"coords.{d}", "must be finite")
+        lo, hi = _AXIS_RANGES[d]
+        if np.any(a < lo) or np.any(a > hi) or (d in ("speed_m_s", "mass_kg")
+                                                and np.any(a <= 0)):
+            raise fail(f"coords.{d}", f"values {a.tolist()!r:.80} are outside the axis's "
+                                      f"range [{lo:g}, {hi:g}] {GRID_AXES[d]}")
+        if np.unique(a).size != a.size:
+            raise fail(f"coords.{d}", f"repeats a value ({a.tolist()!r:.80}): a point of "
+                                      "the map would have two labels")
+        coords[d] = a
+    shape = tuple(len(coords[d]) for d in dims)
+    sh = meta.get("shape")
+    if not isinstance(sh, list) or [int(x) if _is_num(x) else x for x in sh] != list(shape) \
+            or not all(isinstance(x, int) and not isinstance(x, bool) for x in sh):
+        raise fail("shape", f"must be the coordinates' lengths {list(shape)} in dims order, "
+                            f"got {sh!r:.60}")
+    if math.prod(shape) > _MAX_LOAD_POINTS:
+        raise fail("shape", f"{math.prod(shape)} points, more than {_MAX_LOAD_POINTS}")
+    if not isinstance(meta.get("complete"), bool):
+        raise fail("complete", f"must be true or false, got {meta.get('complete')!r:.40}")
+    sec = meta.get("seconds")
+    if not _is_num(sec) or not math.isfinite(sec) or sec < 0:
+        raise fail("seconds", f"must be a non-negative number, got {sec!r:.40}")
+    if not isinstance(meta.get("condition"), dict):
+        raise fail("condition", f"must be an object, got {meta.get('condition')!r:.40}")
+    counts = meta.get("counts")
+    if counts is not None and (not isinstance(counts, dict) or set(counts) != set(_COUNTED)
+                               or not all(isinstance(v, int) and not isinstance(v, bool)
+                                          for v in counts.values())):
+        raise fail("counts", f"must map {', '.join(_COUNTED)} to integers, got "
+                             f"{counts!r:.60}")
+    return tuple(dims), coords, shape
+
+
+def _read_arrays(npath: Path, dims: tuple[str, ...], shape: tuple[int, ...]
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    import zipfile
+    import zlib
+
+    expected = {**_SAVED, **{f"coord_{d}": ("f", ()) for d in dims}}
+    try:
+        z = np.load(npath, allow_pickle=False)
+    except FileNotFoundError:
+        raise TrimGridError(npath, "file", "not found (the arrays beside the .json "
+                            "sidecar)") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise TrimGridError(npath, "file", f"not a readable .npz archive "
+                            f"({type(exc).__name__})") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise TrimGridError(npath, "file", "a bare .npy array, not an .npz archive")
+    data: dict[str, np.ndarray] = {}
+    coords: dict[str, np.ndarray] = {}
+    with z:
+        names = set(z.files)
+        for k in sorted(names - set(expected)):
+            raise TrimGridError(npath, k, "is not an array of a trim map")
+        for k, (kind, trail) in expected.items():
+            if k not in names:
+                raise TrimGridError(npath, k, "missing")
+            coord = k.startswith("coord_")
+            want = (shape[dims.index(k[6:])],) if coord else (*shape, *trail)
+            member = f"{k}.npy" if f"{k}.npy" in z.zip.namelist() else k
+            info = z.zip.getinfo(member)
+            per = 256 if kind == "U" else 8  # a text cell is at most 64 characters
+            if info.file_size > math.prod(want) * per + 4096:
+                raise TrimGridError(npath, k, f"unpacks to {info.file_size} bytes, more than "
+                                    f"an array of shape {want}")
+            try:
+                a = z[k]
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error,
+                    KeyError) as exc:
+                raise TrimGridError(npath, k, f"cannot be read ({type(exc).__name__})"
+                                    ) from None
+            if a.dtype.kind != kind or (kind == "f" and a.dtype != np.float64):
+                raise TrimGridError(npath, k, f"dtype {a.dtype} where "
+                                    f"{ {'b': 'bool', 'f': 'float64', 'U': 'text'}[kind]} "
+                                    "is written")
+            if a.shape != want:
+                raise TrimGridError(npath, k, f"shape {a.shape}, expected {want} from dims "
+                                    f"{list(dims)}")
+            if coord:
+                coords[k[6:]] = a
+            else:
+                data[k] = a
+    return data, coords
+
+
+def _check_consistency(npath: Path, mpath: Path, meta: dict[str, Any],
+                       data: dict[str, np.ndarray]) -> None:
+    solved, feas, fb, trimmed = (data[k] for k in ("solved", "feasible", "fallback",
+                                                   "trimmed"))
+    if not np.array_equal(trimmed, feas | fb):
+        raise TrimGridError(npath, "trimmed", "is not 'feasible or fallback'")
+    if np.any(feas & fb):
+        raise TrimGridError(npath, "fallback", "is set where the requested trim exists")
+    if np.any(trimmed & ~solved):
+        raise TrimGridError(npath, "trimmed", "is set at points that were not solved")
+    xu = np.concatenate([data["x"], data["u"]], axis=-1)
+    finite = np.isfinite(xu).all(axis=-1)
+    if np.any(trimmed & ~finite):
+        k = int(np.sum(trimmed & ~finite))
+        raise TrimGridError(npath, "x", f"{k} trimmed points have non-finite states or "
+                                        "inputs")
+    if np.any(~trimmed & np.isfinite(xu).any(axis=-1)):
+        raise TrimGridError(npath, "x", "holds states at points that are not trimmed")
+    if np.any(feas & (data["binding"] != "")):
+        raise TrimGridError(npath, "binding", "names a limit where the requested trim "
+                                              "exists")
+    if meta["complete"] and not solved.all():
+        raise TrimGridError(mpath, "complete", f"is true but {int(np.sum(~solved))} points "
+                                               "are not solved")
+    counts = meta.get("counts")
+    if counts is not None:
+        for k in _COUNTED:
+            if counts[k] != int(np.sum(data[k])):
+                raise TrimGridError(mpath, f"counts.{k}", f"says {counts[k]}, the arrays "
+                                    f"hold {int(np.sum(data[k]))}")
 
 
 def _json_default(o: Any) -> Any:
