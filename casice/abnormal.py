@@ -80,6 +80,7 @@ __all__ = [
     "FailureSpec",
     "IceDetectorSpec",
     "IceMassSpec",
+    "failure_overlap",
     "parse_extensions",
 ]
 
@@ -376,6 +377,12 @@ def parse_extensions(top: Table, *, duration_s: float, t_ice0: float, t_reach: f
         if names.index(n) != i:
             raise top.fail(f"failures[{i}]", f"repeats the failure name {n!r}; give each a "
                                              "distinct 'name'")
+    for j, f in enumerate(failures):
+        for i, g in enumerate(failures[:j]):
+            if _same_moment(f, g) and failure_overlap(f, g):
+                raise top.fail(f"failures[{j}]", f"fails {failure_overlap(f, g)} at the same "
+                               f"moment as failures[{i}] ({g.label}): one of the two would be "
+                               "ignored; remove one or give them different times")
     if top.has("ice_mass"):
         r = top.sub("ice_mass")
         r.only(("kg_per_min", "x_ice_m"))
@@ -397,6 +404,27 @@ def parse_extensions(top: Table, *, duration_s: float, t_ice0: float, t_reach: f
                           f"counter reaches at most {t_reach:.4g} min in this run; it never "
                           "fires", warn_category, stacklevel=3)
     return Extensions(wind, turb, gust, engines, tuple(failures), ice_mass, detector)
+
+
+def _physical(f: FailureSpec) -> set[str]:
+    """What a failure acts on: jammed surface halves (``de`` is both elevator halves), an
+    engine, a sensor."""
+    if f.kind == "surface_jam":
+        return {f"surface {s}" for s in ({"de": ("de_L", "de_R"), "da": ("da_L", "da_R")}
+                                         .get(f.target, (f.target,)))}
+    return {f"{'engine' if f.kind == 'engine_out' else 'sensor'} {f.target}"}
+
+
+def failure_overlap(f: FailureSpec, g: FailureSpec) -> str:
+    """What two failures both act on ('' when nothing): the same surface half, engine or
+    sensor."""
+    return ", ".join(sorted(_physical(f) & _physical(g)))
+
+
+def _same_moment(f: FailureSpec, g: FailureSpec) -> bool:
+    """Both scheduled to fire at the same simulated time or the same ice time."""
+    return ((f.start_s is not None and f.start_s == g.start_s)
+            or (f.at_ice_min is not None and f.at_ice_min == g.at_ice_min))
 
 
 def _parse_failure(r: Table, t_max: float) -> FailureSpec:

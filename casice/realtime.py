@@ -779,7 +779,8 @@ def read_pilot_log(path: str | Path) -> tuple[np.ndarray, tuple[str, ...], float
     Raises
     ------
     ValueError
-        Not a pilot log (header, numbers, step numbering), on one line.
+        Not a pilot log (header, numbers, step numbering, times not ``k * dt`` from 0), on one
+        line.
     """
     p = Path(path)
     try:
@@ -802,5 +803,12 @@ def read_pilot_log(path: str | Path) -> tuple[np.ndarray, tuple[str, ...], float
     if not np.all(np.isfinite(data)):
         raise ValueError(f"{p}: the pilot log has a non-finite value")
     dt = float(data[1, 1] - data[0, 1]) if data.shape[0] > 1 else 0.0
+    k = data[:, 0]
+    # times are written as repr(k * dt): equal to k * dt up to the rounding of one product
+    off = ~np.isclose(data[:, 1], k * dt, rtol=1e-12, atol=1e-12)
+    if off.any():
+        i = int(np.argmax(off))
+        raise ValueError(f"{p}: the times t_s must be k * dt from 0 (an evenly stepped log); "
+                         f"step k = {i} has t_s = {data[i, 1]!r}, expected {i * dt!r}")
     names = ("de", "da", "dr", "thr_L", "thr_R", *head[7:])
     return data[:, 2:], names, dt

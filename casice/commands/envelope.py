@@ -116,7 +116,9 @@ def validate(args: argparse.Namespace) -> dict[str, list[float]]:
     ------
     CliError
         A grid value out of range, a grid past :data:`casice.commands.common.MAX_GRID_POINTS`
-        points, or an --out whose folder cannot be written.
+        points, a bank option the manoeuvre would ignore (--banks or --bank-deg outside a
+        turn or engine-out trim), a turn without bank, or an --out whose folder cannot be
+        written.
     """
     grid: dict[str, list[float]] = {}
     for opt, axis in _AXIS_OPTIONS.items():
@@ -125,6 +127,7 @@ def validate(args: argparse.Namespace) -> dict[str, list[float]]:
             grid[axis] = parse_axis(text, opt.replace("_", "-"))
     if not grid:
         grid["t_ice_min"] = parse_axis("0:10:0.5", "ice-times")
+    _check_maneuver_axes(args, grid)
     check_grid_size([len(v) for v in grid.values()])
     out = Path(args.out)
     if not out.name or out.name in (".", ".."):
@@ -132,6 +135,26 @@ def validate(args: argparse.Namespace) -> dict[str, list[float]]:
                        f"{args.out!r}")
     check_out_dir(out.parent, "--out")
     return grid
+
+
+def _check_maneuver_axes(args: argparse.Namespace, grid: dict[str, list[float]]) -> None:
+    """Refuse a bank or flight-path option the manoeuvre would ignore or cannot fly."""
+    man = args.maneuver
+    banked = "bank_deg" in grid or args.bank_deg is not None
+    if banked and man not in ("turn", "engine-out"):
+        opt = "--banks" if "bank_deg" in grid else "--bank-deg"
+        raise CliError(f"{opt} applies to --maneuver turn or engine-out only (got --maneuver "
+                       f"{man}, which is flown wings level)")
+    if "bank_deg" in grid and args.bank_deg is not None:
+        raise CliError("give --banks (an axis) or --bank-deg (one bank angle), not both")
+    if man == "turn":
+        if not banked:
+            raise CliError("--maneuver turn needs --banks or --bank-deg")
+        if 0.0 in grid.get("bank_deg", []) or args.bank_deg == 0:
+            raise CliError("--maneuver turn needs non-zero bank angles (0 is level flight)")
+        if any(g != 0 for g in grid.get("gamma_deg", [])):
+            raise CliError("turn trims are level turns: --gammas must be 0 with --maneuver "
+                           "turn")
 
 
 class _Bar:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from .common import (
@@ -184,10 +185,32 @@ def _parse_triggers(items: list[str]) -> dict[str, float]:
             tt = float(t)
         except ValueError:
             tt = float("nan")
-        if not sep or not name or not (tt >= 0):
+        if not sep or not name or not (tt >= 0 and math.isfinite(tt)):
             raise CliError(f"--trigger must be NAME@T with T >= 0 seconds, got {it!r}")
+        if name in out:
+            raise CliError(f"--trigger {name} is given twice (@{out[name]:g} and @{tt:g}); a "
+                           "failure fires once")
         out[name] = tt
     return out
+
+
+def _check_trigger_overlap(scenario: str, triggers: dict[str, float]) -> None:
+    """Refuse two triggered failures acting on the same surface, engine or sensor at the same
+    time (one of them would be ignored)."""
+    if len(triggers) < 2:
+        return
+    from ..abnormal import failure_overlap
+    from ..scenarios import load_scenario
+
+    fails = {f.label: f for f in load_scenario(scenario).ext.failures}
+    named = [(n, t) for n, t in triggers.items() if n in fails]  # unknown names: run's error
+    for j, (n, t) in enumerate(named):
+        for m, u in named[:j]:
+            both = failure_overlap(fails[n], fails[m])
+            if t == u and both:
+                raise CliError(f"--trigger {n}@{t:g} and --trigger {m}@{u:g} both fail {both} "
+                               "at the same moment: one would be ignored; give them different "
+                               "times")
 
 
 def _run_live(args: argparse.Namespace) -> int:
@@ -208,6 +231,7 @@ def _run_live(args: argparse.Namespace) -> int:
         raise CliError(f"--timeout must be positive, got {args.timeout}")
     triggers = _parse_triggers(args.trigger)
     scenario = args.scenario or "piloted_icing"
+    _check_trigger_overlap(scenario, triggers)
     sender = rx = None
     commands = None
     try:

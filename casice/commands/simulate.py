@@ -6,16 +6,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .common import CliError, atomic_write_text, check_out_dir, print_json
 
 if TYPE_CHECKING:
     from ..simulate import SimSummary
 
-__all__ = ["register", "validate"]
-
-__all__ = ["register"]
+__all__ = ["check_pilot_log", "register", "validate"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -99,6 +97,56 @@ def validate(args: argparse.Namespace) -> list:
     return scs
 
 
+def check_pilot_log(args: argparse.Namespace, scs: list) -> tuple[Any, float | None]:
+    """The --pilot-log inputs and the step to replay them at, checked against the scenario
+    before any model is built.
+
+    The log is replayed at its own times: its step (the live run's) and its number of rows.
+    A step other than the scenario's is said in one line; a log longer than the scenario, a
+    step beyond the scenario limit (:data:`casice.scenarios.DT_MAX_S`) or times that are not
+    ``k * dt`` (:func:`casice.realtime.read_pilot_log`) are refused.
+
+    Returns
+    -------
+    (inputs, dt)
+        The rows and the step [s]; ``(None, None)`` without --pilot-log.
+
+    Raises
+    ------
+    CliError
+        One line naming the file and what disagrees.
+    """
+    if args.pilot_log is None:
+        return None, None
+    from ..realtime import read_pilot_log
+    from ..scenarios import DT_MAX_S
+
+    if len(scs) != 1:
+        raise CliError("--pilot-log replays on exactly one SCENARIO")
+    try:
+        rows, _names, dt = read_pilot_log(args.pilot_log)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    sc = scs[0]
+    n = rows.shape[0]
+    if n == 1:
+        dt = sc.dt_s  # one row has no step of its own: the scenario's
+    log = f"--pilot-log {args.pilot_log}"
+    if not 0 < dt <= DT_MAX_S:
+        raise CliError(f"{log}: its step is {dt:g} s; a replay step must be between 0 "
+                       f"(exclusive) and {DT_MAX_S:g} s")
+    dur = n * dt
+    if dur > sc.duration_s + 0.5 * dt:
+        raise CliError(f"{log}: the log lasts {dur:g} s ({n} steps of {dt:g} s), longer than "
+                       f"scenario {sc.name} ({sc.duration_s:g} s): replay it on the scenario "
+                       "it was flown in")
+    if abs(dt - sc.dt_s) > 1e-12 * max(dt, sc.dt_s) or abs(dur - sc.duration_s) > 0.5 * dt:
+        print(f"casice simulate: replaying {log} at its own times: {n} steps of {dt:g} s "
+              f"({dur:g} s; scenario {sc.name}: steps of {sc.dt_s:g} s for "
+              f"{sc.duration_s:g} s)", file=sys.stderr)
+    return rows, float(dt)
+
+
 def _run(args: argparse.Namespace) -> int:
     from ..scenarios import available_scenarios, load_scenario
     from ..simulate import modal_history_csv, model_for_scenario, simulate
@@ -109,16 +157,7 @@ def _run(args: argparse.Namespace) -> int:
         for name in available_scenarios():
             print(f"{name:24s} {load_scenario(name).title}")
         return 0
-    pilot = None
-    if args.pilot_log is not None:  # a live pilot's inputs (casice realtime --record)
-        from ..realtime import read_pilot_log
-
-        if len(scs) != 1:
-            raise CliError("--pilot-log replays on exactly one SCENARIO")
-        try:
-            pilot = read_pilot_log(args.pilot_log)[0]
-        except ValueError as exc:
-            raise CliError(str(exc)) from None
+    pilot, pilot_dt = check_pilot_log(args, scs)
     out = Path(args.out)
     results = {}
     summaries = []
@@ -126,8 +165,9 @@ def _run(args: argparse.Namespace) -> int:
         print(f"simulating {sc.name}: {sc.title} ...", file=sys.stderr)
         model = model_for_scenario(sc)
         try:
-            res = simulate(model, sc, jit=args.jit, aircraft_class=args.aircraft_class,
-                           category=args.category, pilot=pilot, margins_every_s=0.5)
+            res = simulate(model, sc, dt=pilot_dt, jit=args.jit,
+                           aircraft_class=args.aircraft_class, category=args.category,
+                           pilot=pilot, margins_every_s=0.5)
         except ValueError as exc:
             if pilot is None:
                 raise
