@@ -813,7 +813,8 @@ class Attributor:
             gamma, cond, w_ice = self.flight_path(t_ice_min)
         else:
             if not abs(gamma_deg) < 30:
-                raise ValueError(f"flight-path angle must be within +/-30 deg, got {gamma_deg}")
+                raise ValueError(f"flight-path angle must be between -30 and 30 deg "
+                                 f"(exclusive), got {gamma_deg:g}")
             gamma, cond, w_ice = math.radians(gamma_deg), "given", None
         iced, w_ice = self.variant("iced", t_ice_min, np.ones(n), gamma, w_ice)
         clean, w_cl = self.variant("clean", t_ice_min, np.zeros(n), gamma, w_ice)

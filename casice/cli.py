@@ -48,6 +48,7 @@ COMMAND_EXIT_STATUS: dict[str, dict[int, str]] = {
     "envelope": {
         0: "success, also where points have no trim (each names the limit that binds)",
         130: "interrupted: the finished blocks are written, the others are not solved",
+        143: "terminated (SIGTERM, also inside IPOPT): as 130",
     },
     "explore": {
         2: "bad arguments, or the explore extra is not installed (pip install "

@@ -67,6 +67,8 @@ from .symbolic_model import OUTPUT_NAMES, Model
 
 __all__ = [
     "IPOPT_STATUS",
+    "MAX_NODES",
+    "MIN_FREE_HORIZON_S",
     "OBJECTIVES",
     "EscapeError",
     "EscapeRequest",
@@ -84,6 +86,13 @@ __all__ = [
 ]
 
 #: Objectives of :func:`solve_escape`.
+#: Most collocation nodes of an escape (the size of the NLP IPOPT solves: 6 states x 3
+#: collocation points and 2 controls a node).
+MAX_NODES = 5000
+#: Shortest final time [s] of the free-time solves (the highest reachable altitude, the
+#: least-time climb and descent) that a climb or min-ice escape starts from.
+MIN_FREE_HORIZON_S = 10.0
+
 OBJECTIVES: dict[str, str] = {
     "min-ice": "least ice time at the end of the horizon",
     "descend": "leave the band downwards with the least altitude lost",
@@ -458,9 +467,16 @@ def _check_request(model: Model, req: EscapeRequest, start: dict[str, np.ndarray
         raise EscapeError(f"horizon_s = {req.horizon_s:g} s must hold at least two nodes of "
                           f"node_s = {req.node_s:g} s (> 0)")
     n = req.horizon_s / req.node_s
-    if abs(n - round(n)) > 1e-9 or round(n) > 5000:
-        raise EscapeError(f"horizon_s = {req.horizon_s:g} s must be a whole number (at most "
-                          f"5000) of node_s = {req.node_s:g} s")
+    if abs(n - round(n)) > 1e-9 * max(1.0, n):
+        raise EscapeError(f"horizon_s = {req.horizon_s:g} s must be a whole number of node_s = "
+                          f"{req.node_s:g} s (it is {n:.4g} nodes)")
+    if round(n) > MAX_NODES:
+        raise EscapeError(f"horizon_s = {req.horizon_s:g} s at node_s = {req.node_s:g} s is "
+                          f"{round(n)} nodes, more than {MAX_NODES}")
+    if req.objective != "descend" and req.horizon_s < MIN_FREE_HORIZON_S:
+        raise EscapeError(f"horizon_s = {req.horizon_s:g} s is below the "
+                          f"{MIN_FREE_HORIZON_S:g} s a {req.objective} escape needs (its "
+                          "free-final-time solves last at least that)")
     if not (isinstance(req.substeps, int) and 1 <= req.substeps <= 10):
         raise EscapeError(f"substeps must be an integer within 1-10, got {req.substeps!r}")
     if req.node_s / req.substeps > 2.0:
@@ -470,8 +486,8 @@ def _check_request(model: Model, req: EscapeRequest, start: dict[str, np.ndarray
         raise EscapeError(f"load-factor bounds n_min_g = {req.n_min_g:g} g and n_max_g = "
                           f"{req.n_max_g:g} g leave nothing between them")
     if not 0 < req.bank_max_deg <= 90:
-        raise EscapeError(f"bank_max_deg = {req.bank_max_deg:g} deg must be within 0-90 "
-                          "(the escape is flown wings level)")
+        raise EscapeError(f"bank_max_deg = {req.bank_max_deg:g} deg must be between 0 "
+                          "(exclusive) and 90 (the escape is flown wings level)")
     if not req.V_min_m_s < req.V_max_m_s:
         raise EscapeError(f"speed bounds {req.V_min_m_s:g}-{req.V_max_m_s:g} m/s are empty")
     xs, p = start["xs"], start["p"]
@@ -672,7 +688,7 @@ class _OCP:
         if free_time:
             Tn = opti.variable()
             T = req.horizon_s * Tn
-            opti.subject_to(opti.bounded(10.0 / req.horizon_s, Tn, 1.0))
+            opti.subject_to(opti.bounded(MIN_FREE_HORIZON_S / req.horizon_s, Tn, 1.0))
         else:
             T = req.horizon_s
         P = ca.repmat(ca.DM(self.p), 1, N)

@@ -54,18 +54,34 @@ def exit_status() -> int:
 
 
 class _QuietStderr:
-    """sys.stderr without CasADi's own note of a caught interrupt.
+    """sys.stderr without CasADi's notes that the user cannot act on, and each other CasADi
+    warning once.
 
-    CasADi writes ``CasADi - <date> WARNING("KeyboardInterruptException") [...]`` through
-    Python's ``sys.stderr`` when it catches the interrupt inside a solve; the command line says
-    the same thing in one line of its own. Everything else passes through unchanged.
+    CasADi writes ``CasADi - <date> WARNING("...") [file:line]`` through Python's
+    ``sys.stderr``. Muted: its note of a caught interrupt (the command line says the same in
+    one line of its own) and "NLP is overconstrained" (a fixed-throttle trim at a fixed speed
+    has one equation more than free unknowns; its outcome, a trim or the limit that binds, is
+    what the command reports, and the warning used to repeat once per point). Any other CasADi
+    warning is written the first time its text appears (the date stripped for the
+    comparison), not once per solve. Everything else passes through unchanged.
     """
 
-    _NOTE = 'WARNING("KeyboardInterruptException")'
+    _MUTED = ('WARNING("KeyboardInterruptException")', 'WARNING("NLP is overconstrained')
 
     def __init__(self, stream: Any):
         self._stream = stream
         self._held = ""  # a CasADi message arrives in pieces: held until its line ends
+        self._seen: set[str] = set()
+
+    def _emit(self, line: str) -> None:
+        if any(m in line for m in self._MUTED):
+            return
+        key = line.split("WARNING", 1)[-1] if "WARNING" in line else line
+        if key in self._seen:
+            return
+        if len(self._seen) < 1000:
+            self._seen.add(key)
+        self._stream.write(line)
 
     def write(self, text: str) -> int:
         n = len(text)
@@ -74,14 +90,13 @@ class _QuietStderr:
             if "\n" not in self._held and len(self._held) < 4096:
                 return n
             line, self._held = self._held, ""
-            if self._NOTE not in line:
-                self._stream.write(line)
+            self._emit(line)
             return n
         return self._stream.write(text)
 
     def flush(self) -> None:
-        if self._held and self._NOTE not in self._held:
-            self._stream.write(self._held)
+        if self._held:
+            self._emit(self._held)
         self._held = ""
         self._stream.flush()
 

@@ -109,6 +109,14 @@ class Range:
             return f"must be positive, got {_g(v)} (allowed: {self.text()})"
         if math.isinf(self.lo) or math.isinf(self.hi):
             return f"must be {self.text()}, got {_g(v)}"
+        if self.lo_open or self.hi_open:  # say which bound is excluded, in words
+            u = f" {self.unit}" if self.unit else ""
+            lo = f"{_g(self.lo)}" + (" (exclusive)" if self.lo_open and not self.hi_open
+                                     else "")
+            hi = f"{_g(self.hi)}{u}" + (" (exclusive)" if self.hi_open and not self.lo_open
+                                        else "")
+            both = " (both exclusive)" if self.lo_open and self.hi_open else ""
+            return f"must be between {lo} and {hi}{both}, got {_g(v)}"
         return f"must be in {self.text()}, got {_g(v)}"
 
 

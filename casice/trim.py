@@ -606,7 +606,8 @@ class Trimmer:
                 bank = math.acos(1.0 / load_factor)
             elif bank_deg is not None:
                 if not 0 < abs(bank_deg) < 80:
-                    raise ValueError(f"bank angle must be within 0-80 deg, got {bank_deg}")
+                    raise ValueError(f"bank angle must be between 0 and 80 deg (exclusive; either "
+                                     f"sign), got {bank_deg:g}")
                 bank = math.radians(bank_deg)
             else:
                 raise ValueError("a turn needs bank_deg or load_factor")
@@ -619,7 +620,8 @@ class Trimmer:
         if maneuver == "level" and gamma_deg != 0:
             maneuver = "climb"
         if gamma_deg is not None and not abs(gamma_deg) < 30:
-            raise ValueError(f"flight-path angle must be within +/-30 deg, got {gamma_deg}")
+            raise ValueError(f"flight-path angle must be between -30 and 30 deg (exclusive), "
+                             f"got {gamma_deg:g}")
         if mass_kg is not None and not mass_kg > 0:
             raise ValueError(f"mass must be positive, got {mass_kg!r} kg")
         return TrimCondition(

@@ -253,7 +253,10 @@ def test_non_finite_and_huge_numbers_name_option_value_and_range(capsys, command
     if isinstance(rng.lo, int) and not isinstance(rng.lo, bool):  # an integer option
         assert "must be a whole number" in err or f"got {value}" in err, err
         return
-    assert rng.text() in err, err
+    if rng.lo_open or rng.hi_open:  # an excluded bound is said in words (issue 22)
+        assert rng.text() in err or (f"between {rng.lo:g}" in err and "exclusive" in err), err
+    else:
+        assert rng.text() in err, err
     assert f"got {value.lstrip('-')}" in err or f"got {float(value):g}" in err, err
 
 

@@ -118,3 +118,28 @@ def test_a_signal_as_the_command_finishes_gives_its_status_or_130(tmp_path):
         assert proc.returncode in (0, 130), (frac, proc.returncode, err)
         assert "Traceback" not in err, err
     assert seen, "no run was signalled"
+
+
+def test_sigterm_inside_ipopt_of_a_fixed_throttle_envelope_gives_143(tmp_path):
+    """`envelope --throttle` solves an IPOPT NLP at every point (the block's Newton presolve
+    cannot trim a fixed throttle at a fixed speed); the map's own interrupt path used to
+    return 130 whatever the signal. The output is the finished blocks, and CasADi's
+    "NLP is overconstrained" warning (once per point before) is not shown."""
+    out = tmp_path / "env"
+    rc, dt, err = _run_and_signal(["envelope", "--throttle", "0.8", "--ice-times", "0:10:0.01",
+                                   "--speeds", "100:250:1", "--block-size", "200",
+                                   "--no-progress", "--out", str(out)], 4.0, signal.SIGTERM,
+                                  tmp_path)
+    assert rc == 143, err
+    assert dt < STOP_BOUND_S, f"stopped {dt:.2f} s after the signal"
+    _assert_clean(err, "terminated")
+    assert "overconstrained" not in err, err
+
+
+def test_sigterm_during_the_report_gives_143(tmp_path):
+    out = tmp_path / "rep"
+    rc, dt, err = _run_and_signal(["report", "--quick", "--out", str(out)], 8.0,
+                                  signal.SIGTERM, tmp_path)
+    assert rc == 143, err
+    assert dt < STOP_BOUND_S, f"stopped {dt:.2f} s after the signal"
+    _assert_clean(err, "terminated")

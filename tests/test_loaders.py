@@ -412,7 +412,7 @@ def test_nan_and_inf_inside_stall_tables_are_refused(tmp_path):
     ("band.h_min_m", 6000.0, r"must be below band\.h_max_m = 5000 m"),
     ("drag.corner_width_deg", 0.0, r"must be positive, got 0"),
     ("lift.kL_per_min", -0.5, r"= -0\.5 gives a lift-curve factor 1 \+ kL t = -1\.5 <= 0"),
-    ("linear.Cma", -1.0, r"must be in \(-1, 10\], got -1"),
+    ("linear.Cma", -1.0, r"must be between -1 \(exclusive\) and 10, got -1"),
 ])
 def test_icing_numbers_are_range_checked(tmp_path, key, value, pattern):
     doc = _doc(DATA / "icing" / "cunningham2012.toml")
@@ -502,7 +502,8 @@ def test_meaningless_parameters_are_refused(params, needle):
 def test_dt_beyond_rk4_stability_is_refused():
     # before: accepted; 5 s gave a numerical "departure" at 282,000 deg/s
     assert DT_MAX_S == 0.1
-    _sc_error({"duration_s": 60.0, "dt_s": 5.0}, r"'dt_s' must be in \(0, 0\.1\] s, got 5")
+    _sc_error({"duration_s": 60.0, "dt_s": 5.0},
+              r"'dt_s' must be between 0 \(exclusive\) and 0\.1 s, got 5")
     _sc_error({"duration_s": 60.0, "dt_s": 0.0}, r"'dt_s' must be positive, got 0 \(allowed: "
                                                  r"\(0, 0\.1\] s\)")
     assert parse_scenario({"duration_s": 60.0, "dt_s": 0.1}).n_steps == 600
@@ -572,7 +573,12 @@ def test_range_messages():
     assert Range(1, 120, "m").violation(1e200) == "must be in [1, 120] m, got 1e+200"
     assert Range(1, 120, "m").violation(0.0) == "must be positive, got 0 (allowed: [1, 120] m)"
     assert Range(0, math.inf, "s", lo_open=True).violation(-1) == "must be > 0, got -1"
-    assert Range(0, 0.1, "s", lo_open=True).violation(5) == "must be in (0, 0.1] s, got 5"
+    assert (Range(0, 0.1, "s", lo_open=True).violation(0.5)
+            == "must be between 0 (exclusive) and 0.1 s, got 0.5")
+    assert (Range(-80, 80, "deg", lo_open=True, hi_open=True).violation(80.0)
+            == "must be between -80 and 80 deg (both exclusive), got 80")
+    assert (Range(0, 80, "deg", hi_open=True).violation(80)
+            == "must be between 0 and 80 deg (exclusive), got 80")
     assert Range(0, 0.1, "s", lo_open=True).violation(0.1) is None
     assert not Range(-1, 1).contains(math.nan)
     assert suggest("throtle", ["throttle", "rudder_deg"]) == "throttle"

@@ -209,7 +209,11 @@ def run(args: argparse.Namespace) -> int:
         for f in files:
             print(f"  wrote {f}")
     if not g.complete:
-        print(f"casice envelope: interrupted: kept the {int(g.data['solved'].sum())} points "
+        from .. import interrupt
+
+        code = interrupt.exit_status()  # 130 Ctrl-C, 143 SIGTERM
+        word = "terminated" if code == 143 else "interrupted"
+        print(f"casice envelope: {word}: kept the {int(g.data['solved'].sum())} points "
               f"of the finished blocks", file=sys.stderr)
-        return 130
+        return code
     return 0

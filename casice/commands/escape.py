@@ -43,8 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                       why="at least two nodes; an hour of flight at most"),
                    help=f"horizon [s] (default {d.horizon_s:g})")
     p.add_argument("--node", default=d.node_s, metavar="S",
-                   type=bounded_float("escape --node", 0.05, 10.0, "s", why="node spacing; a "
-                                      "whole number of nodes in the horizon (checked)"),
+                   type=bounded_float("escape --node", 0.05, 2.0, "s", why="node spacing: one "
+                                      "collocation element of at most 2 s; a whole number "
+                                      "of nodes in the horizon (checked)"),
                    help=f"node spacing [s] (default {d.node_s:g})")
     p.add_argument("--stall-margin", default=d.stall_margin_deg, metavar="DEG",
                    type=bounded_float("escape --stall-margin", 0.0, 15.0, "deg",
@@ -78,16 +79,31 @@ def validate(args: argparse.Namespace) -> None:
     Raises
     ------
     CliError
-        ``--out`` cannot be written, or the horizon is not a whole number of nodes.
+        ``--out`` cannot be written, the horizon is not a whole number of nodes, holds
+        fewer than 2 or more than :data:`casice.escape.MAX_NODES` of them, or is shorter than
+        the :data:`casice.escape.MIN_FREE_HORIZON_S` a climb or min-ice escape needs.
     casice.scenarios.ScenarioError
         ``--scenario`` cannot be loaded.
     """
+    from ..escape import MAX_NODES, MIN_FREE_HORIZON_S
     from ..scenarios import load_scenario
 
     n = args.horizon / args.node
-    if abs(n - round(n)) > 1e-9 or not 2 <= round(n) <= 5000:
+    if abs(n - round(n)) > 1e-9 * max(1.0, n):
         raise CliError(f"--horizon {args.horizon:g} s must be a whole number of --node "
-                       f"{args.node:g} s, 2 to 5000 of them")
+                       f"{args.node:g} s (it is {n:.4g} nodes)")
+    if round(n) < 2:
+        raise CliError(f"--horizon {args.horizon:g} s holds {round(n)} node of --node "
+                       f"{args.node:g} s; the escape needs at least 2")
+    if round(n) > MAX_NODES:
+        raise CliError(f"--horizon {args.horizon:g} s at --node {args.node:g} s is "
+                       f"{round(n)} nodes, more than {MAX_NODES} (the size of the problem "
+                       "IPOPT solves); use a longer --node or a shorter --horizon")
+    if args.objective != "descend" and args.horizon < MIN_FREE_HORIZON_S:
+        raise CliError(f"--horizon {args.horizon:g} s is below the {MIN_FREE_HORIZON_S:g} s "
+                       f"a {args.objective} escape needs (it first finds the highest "
+                       f"reachable altitude with a free final time of at least "
+                       f"{MIN_FREE_HORIZON_S:g} s); only --objective descend takes less")
     load_scenario(args.scenario)
     check_out_dir(args.out)
 

@@ -40,7 +40,8 @@ def _run(args: argparse.Namespace) -> int:
                      aircraft_class=args.aircraft_class, category=args.category,
                      build_seconds=time.perf_counter() - t0)
     if res.interrupted:
-        print(f"casice report: interrupted during stage '{res.interrupted}'; finished stages "
+        word = "terminated" if res.exit_code == 143 else "interrupted"
+        print(f"casice report: {word} during stage '{res.interrupted}'; finished stages "
               f"are in {res.index_html}", file=sys.stderr)
     elif res.failed:
         print(f"casice report: stage(s) failed: {', '.join(res.failed)} (see "

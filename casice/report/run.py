@@ -57,8 +57,9 @@ class ReportResult:
 
     @property
     def exit_code(self) -> int:
-        """The command line's exit status: 130 interrupted, 1 a stage failed, else 0."""
-        return 130 if self.interrupted else 1 if self.failed else 0
+        """The command line's exit status: 130 interrupted (143 terminated by SIGTERM), 1 a
+        stage failed, else 0."""
+        return interrupt.exit_status() if self.interrupted else 1 if self.failed else 0
 
     @property
     def index_html(self) -> Path:
