@@ -33,6 +33,7 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "check_writable_dir",
+    "check_writable_file",
     "csv_text",
     "json_ready",
     "write_csv",
@@ -201,6 +202,73 @@ class OutputFolderError(ValueError):
     """An output folder files cannot be written into; the message is one line with the reason."""
 
 
+def _dangling(path: Path) -> str | None:
+    """The target of ``path`` if it is a symbolic link to nothing, else None."""
+    try:
+        if stat.S_ISLNK(os.lstat(path).st_mode):
+            return os.readlink(path)
+    except (OSError, ValueError):
+        pass
+    return None
+
+
+def _kind(mode: int) -> str:
+    """What a non-folder is, for a message."""
+    if stat.S_ISREG(mode):
+        return "a file"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISFIFO(mode):
+        return "a named pipe"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a folder"
+
+
+def check_writable_file(path: str | os.PathLike[str]) -> Path:
+    """Check, before any work, that the file ``path`` can be written (created or replaced
+    atomically).
+
+    Refused: an empty path, a folder, a device (``/dev/null``), a named pipe or socket, a
+    symbolic link to nothing, and a path whose folder :func:`check_writable_dir` refuses.
+    Nothing is created or left behind.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    OutputFolderError
+        One line naming the path and the reason.
+    """
+    text = os.fspath(path)
+    text = text if isinstance(text, str) else os.fsdecode(text)
+    if not text:
+        raise OutputFolderError("the output file must not be empty")
+    bad = f"output file {_path_text(text)} cannot be written"
+    target = Path(text)
+    if text.endswith(os.sep) or target.name in ("", ".", ".."):
+        raise OutputFolderError(f"{bad}: it names a folder, not a file")
+    dangling = _dangling(target)
+    if dangling is not None and not os.path.exists(target):
+        raise OutputFolderError(f"{bad}: it is a symbolic link to {_path_text(dangling)}, "
+                                "which does not exist")
+    try:
+        st = os.stat(target)
+    except (FileNotFoundError, NotADirectoryError):
+        st = None
+    except (OSError, ValueError) as exc:
+        raise OutputFolderError(f"{bad}: {getattr(exc, 'strerror', None) or exc}") from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise OutputFolderError(f"{bad}: it is a folder")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise OutputFolderError(f"{bad}: it is {_kind(st.st_mode)}, not a file")
+    check_writable_dir(target.parent)
+    return target
+
+
 def _path_text(path: str | os.PathLike[str]) -> str:
     """A path for a message: whole, quoted only if it has spaces or unprintable characters."""
     s = os.fspath(path)
@@ -245,6 +313,12 @@ def check_writable_dir(path: str | os.PathLike[str]) -> Path:
             st = os.stat(cur)
             break
         except (FileNotFoundError, NotADirectoryError):
+            dangling = _dangling(cur)
+            if dangling:  # mkdir would fail on it after the whole run
+                where = "it" if cur == target else _path_text(cur)
+                raise OutputFolderError(f"{bad}: {where} is a symbolic link to "
+                                        f"{_path_text(dangling)}, which does not exist"
+                                        ) from None
             if cur.parent == cur:  # "/" or "." (the working folder) itself is missing
                 raise OutputFolderError(f"{bad}: {_path_text(cur)} does not exist") from None
             cur = cur.parent
@@ -252,7 +326,7 @@ def check_writable_dir(path: str | os.PathLike[str]) -> Path:
             raise OutputFolderError(f"{bad}: {getattr(exc, 'strerror', None) or exc}") from None
     if not stat.S_ISDIR(st.st_mode):
         where = "it" if cur == target else _path_text(cur)
-        raise OutputFolderError(f"{bad}: {where} is a file, not a folder")
+        raise OutputFolderError(f"{bad}: {where} is {_kind(st.st_mode)}, not a folder")
     try:
         if cur == target:
             fd, probe = tempfile.mkstemp(prefix=".casice-probe-", dir=cur)

@@ -317,7 +317,8 @@ def test_ice_times_through_main_one_line(capsys):
 @pytest.mark.parametrize("path, why", [
     ("a_file", "is a file"), ("a_file/sub/deeper", ": a_file is a file"),
     ("/proc/casice-test/x", "no folder can be created in /proc "),
-    ("/dev/null", "is a file"), ("", "must not be empty"), ("x" * 300, "too long"),
+    ("/dev/null", "is a device, not a folder"), ("", "must not be empty"),
+    ("x" * 300, "too long"),
 ])
 def test_check_out_dir_refuses(_scratch, path, why):
     with pytest.raises(CliError, match="not writable|must not be empty") as exc:

@@ -13,7 +13,13 @@ from typing import Any
 
 from ..aircraft import RANGES as AIRCRAFT_RANGES
 from ..atmosphere import H_MAX_M
-from ..fileio import OutputFolderError, atomic_write_text, check_writable_dir, json_ready
+from ..fileio import (
+    OutputFolderError,
+    atomic_write_text,
+    check_writable_dir,
+    check_writable_file,
+    json_ready,
+)
 from ..scenarios import DT_MAX_S, MAX_STEPS
 from ..tomlio import Range, show
 
@@ -30,6 +36,7 @@ __all__ = [
     "build_model_from_args",
     "check_grid_size",
     "check_out_dir",
+    "check_out_file",
     "ice_time_range",
     "option_ranges_markdown",
     "parse_ice_times",
@@ -440,6 +447,24 @@ def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     """
     try:
         return check_writable_dir(path)
+    except OutputFolderError as exc:
+        raise CliError(f"{option}: {exc}") from None
+
+
+def check_out_file(path: str | os.PathLike[str], option: str = "--out") -> Path:
+    """Check, before any work, that the file ``path`` can be written.
+
+    :func:`casice.fileio.check_writable_file` with the option in the message: an empty path,
+    a folder, a device (``/dev/null``), a named pipe, a symbolic link to nothing or an
+    unwritable folder is refused; nothing is created.
+
+    Raises
+    ------
+    CliError
+        One line naming the option, the path and the reason.
+    """
+    try:
+        return check_writable_file(path)
     except OutputFolderError as exc:
         raise CliError(f"{option}: {exc}") from None
 

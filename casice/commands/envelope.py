@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -16,6 +17,7 @@ from .common import (
     build_model_from_args,
     check_grid_size,
     check_out_dir,
+    check_out_file,
     parse_values,
     print_json,
     range_help,
@@ -130,9 +132,18 @@ def validate(args: argparse.Namespace) -> dict[str, list[float]]:
     _check_maneuver_axes(args, grid)
     check_grid_size([len(v) for v in grid.values()])
     out = Path(args.out)
-    if not out.name or out.name in (".", ".."):
+    if not args.out or not out.name or out.name in (".", "..") or args.out.endswith("/"):
         raise CliError(f"--out must name the output files (a path without extension), got "
                        f"{args.out!r}")
+    base = out.with_suffix("") if out.suffix in (".npz", ".json") else out
+    if os.path.exists(out) and not out.is_file():  # /dev/null, a folder: not a file stem
+        kind = ("a folder" if out.is_dir() else "a device or other special file, not a "
+                "path for files")
+        eg = f" (e.g. {out}/map)" if out.is_dir() else ""
+        raise CliError(f"--out {args.out} is {kind}; give a path without extension for "
+                       f"the files <out>.npz, <out>.json and <out>.csv{eg}")
+    for ext in (".npz", ".json", ".csv", *((".nc",) if args.netcdf else ())):
+        check_out_file(Path(str(base) + ext), "--out")
     check_out_dir(out.parent, "--out")
     return grid
 

@@ -13,6 +13,7 @@ from .common import (
     bounded_int,
     build_model_from_args,
     check_out_dir,
+    check_out_file,
     print_json,
     range_help,
     show,
@@ -105,7 +106,9 @@ def validate(args: argparse.Namespace) -> None:
     from ..scenarios import load_scenario
 
     live = bool(getattr(args, "controls", None) is not None or getattr(args, "trigger", None)
-                or getattr(args, "commands", False) or getattr(args, "record", None))
+                or getattr(args, "commands", False) or getattr(args, "record", None) is not None)
+    if getattr(args, "record", None) is not None:  # "" or /dev/null: refused, not ignored
+        check_out_file(args.record, "--record")
     if live and args.interactive:
         raise CliError("--controls, --trigger, --commands and --record fly a scenario "
                        "(default piloted_icing), not --interactive")
@@ -134,7 +137,8 @@ def _run(args: argparse.Namespace) -> int:
     from ..scenarios import ScenarioError
 
     validate(args)  # before anything runs, live or not
-    live = args.controls is not None or args.trigger or args.commands or args.record
+    live = (args.controls is not None or args.trigger or args.commands
+            or args.record is not None)
     if live:
         return _run_live(args)
     sender = None

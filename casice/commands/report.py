@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from .common import add_model_options, build_model_from_args
+from .common import add_model_options, build_model_from_args, check_out_dir
 
 __all__ = ["register"]
 
@@ -33,6 +33,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..report import run_report
     from ..report.run import check_writable
 
+    check_out_dir(args.out)  # empty, a file, a device, a dangling link: refused, nothing made
     check_writable(args.out)  # before building the model: a bad folder fails at once
     t0 = time.perf_counter()
     model = build_model_from_args(args)
