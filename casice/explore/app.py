@@ -43,6 +43,7 @@ from .figures import (
     throttle_figure,
 )
 from .fly import INPUT_CHOICES, FlyError, parse_fly_request, run_fly, scenario_dict, scenario_toml
+from .inputs import check_inputs, clicks
 
 __all__ = ["create_app", "modes_rows", "trim_rows"]
 
@@ -462,12 +463,14 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
     keys = registry.keys
 
     def config_of(data: Any) -> ExploreConfig:
+        check_inputs(configuration=("store", data))
         return parse_config(data, keys)
 
     def ice_of(value: Any) -> float:
+        check_inputs(ice_time=("number", value))
         try:
             t = float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ConfigError(f"ice time must be a number [min], got {value!r}") from None
         if not math.isfinite(t) or not 0.0 <= t <= 10.0:
             raise ConfigError(f"ice time must be within 0-10 min, got {value!r}")
@@ -476,7 +479,11 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
     # ---- setup -> per-tab configuration ------------------------------------------------------
     @app.callback(Output("altitude", "value"), Output("speed", "value"),
                   Input("ic01", "n_clicks"), prevent_initial_call=True)
-    def reset_ic(_n: int) -> tuple[float, float]:
+    def reset_ic(_n: Any) -> tuple[Any, Any]:
+        try:
+            clicks("IC01 n_clicks", _n)
+        except ConfigError:
+            return no_update, no_update
         return IC01["altitude_m"], IC01["speed_m_s"]
 
     @app.callback(Output("config", "data"), Output("setup-error", "children"),
@@ -492,15 +499,24 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
         ctl_opts = [{"label": "icing on control surfaces" + (" (nominal: off)" if nominal
                                                               else ""),
                      "value": "on", "disabled": nominal}]
-        data = {"aircraft": ac, "altitude_m": h, "speed_m_s": V, "maneuver": man,
-                "gamma_deg": gamma, "bank_deg": bank, "failed_engine": eng, "icing_model": im,
-                "channels": chans if isinstance(chans, list) else chans,
-                "control_icing": isinstance(ctl, list) and "on" in ctl,
-                "aircraft_class": cls, "category": cat, "fallback": fb}
         try:
+            check_inputs(aircraft=("choice", ac), altitude=("number", h), speed=("number", V),
+                         manoeuvre=("choice", man), flight_path_angle=("number", gamma),
+                         bank_angle=("number", bank), failed_engine=("choice", eng),
+                         icing_model=("choice", im), icing_channels=("choices", chans),
+                         control_icing=("choices", ctl), hq_class=("choice", cls),
+                         hq_category=("choice", cat), fallback=("choice", fb))
+            data = {"aircraft": ac, "altitude_m": h, "speed_m_s": V, "maneuver": man,
+                    "gamma_deg": gamma, "bank_deg": bank, "failed_engine": eng,
+                    "icing_model": im, "channels": chans,
+                    "control_icing": isinstance(ctl, list) and "on" in ctl,
+                    "aircraft_class": cls, "category": cat, "fallback": fb}
             cfg = config_of(data)
         except ConfigError as exc:
             return no_update, f"Not applied: {exc}", ctl_opts
+        except Exception as exc:  # shown in the page, logged with its traceback
+            log.exception("update_config")
+            return no_update, f"Not applied: internal error: {type(exc).__name__}", ctl_opts
         return cfg.to_dict(), "", ctl_opts
 
     # ---- play ------------------------------------------------------------------------------
@@ -520,6 +536,7 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
                   Input("poles-focus", "value"))
     def update_panels(data, t_value, focus):
         try:
+            check_inputs(mode=("choice", focus))
             cfg = config_of(data)
             t = ice_of(t_value)
             if focus not in ("short_period", "phugoid", "dutch_roll", "roll", "spiral"):
@@ -591,6 +608,10 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
                   prevent_initial_call=True)
     def fly(n_clicks, data, t_value, pi, amp, start, idur, dur, opts):
         try:
+            n_clicks = clicks("fly run n_clicks", n_clicks)
+            check_inputs(pilot_input=("choice", pi), amplitude=("number", amp),
+                         start=("number", start), input_length=("number", idur),
+                         run_length=("number", dur), fly_options=("choices", opts))
             cfg = config_of(data)
             t = round(ice_of(t_value), 6)
             fields = fly_fields(pi, amp, start, idur, dur, opts)
@@ -635,7 +656,7 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
             if iced is None and clean is None:
                 fig = message_figure("no run: the initial trim failed (see above)", t_run)
             else:
-                fig = fly_figure(iced, clean, t_run, title, n_clicks or 0)
+                fig = fly_figure(iced, clean, t_run, title, n_clicks)
             return fig, html.Div(msgs, id="fly-status"), {"toml": text, "name": sc.name}
         except (ConfigError, FlyError) as exc:
             return no_update, html.Div(f"Not run: {exc}", className="error"), no_update
@@ -656,6 +677,13 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
                   prevent_initial_call=True)
     def export(_a, _b, _c, data, t_value, last, pi, amp, start, idur, dur, opts):
         try:
+            for name, v in (("export scenario", _a), ("export modes", _b),
+                            ("export trim", _c)):
+                clicks(f"{name} n_clicks", v)
+            check_inputs(last_scenario=("store", last), pilot_input=("choice", pi),
+                         amplitude=("number", amp), start=("number", start),
+                         input_length=("number", idur), run_length=("number", dur),
+                         fly_options=("choices", opts))
             cfg = config_of(data)
             t = round(ice_of(t_value), 6)
             which = ctx.triggered_id

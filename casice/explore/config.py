@@ -167,21 +167,29 @@ def _number(d: Mapping[str, Any], key: str, default: float, lo: float, hi: float
     if v is None or v == "":
         raise ConfigError(f"{label}: enter a number [{unit}]")
     if isinstance(v, bool):
-        raise ConfigError(f"{label} must be a number [{unit}], got {v!r}")
+        raise ConfigError(f"{label} must be a number [{unit}], got {_short(v)}")
     try:
         x = float(v)
     except (TypeError, ValueError):
-        raise ConfigError(f"{label} must be a number [{unit}], got {v!r}") from None
+        raise ConfigError(f"{label} must be a number [{unit}], got {_short(v)}") from None
+    except OverflowError:  # an integer past any float (400 digits)
+        x = math.inf
     if not math.isfinite(x) or not lo <= x <= hi:
-        raise ConfigError(f"{label} must be within {lo:g}-{hi:g} {unit}, got {v!r}")
+        raise ConfigError(f"{label} must be within {lo:g}-{hi:g} {unit}, got {_short(v)}")
     return x
+
+
+def _short(v: Any) -> str:
+    """A value for a message: at most 60 characters (a 400-digit number is not echoed)."""
+    r = repr(v)
+    return r if len(r) <= 60 else f"{r[:40]}... ({len(r)} characters)"
 
 
 def _choice(d: Mapping[str, Any], key: str, default: str, choices: Sequence[str],
             label: str) -> str:
     v = d.get(key, default)
     if not isinstance(v, str) or v not in choices:
-        raise ConfigError(f"{label} must be one of {', '.join(choices)}, got {v!r}")
+        raise ConfigError(f"{label} must be one of {', '.join(choices)}, got {_short(v)}")
     return v
 
 
@@ -233,14 +241,14 @@ def parse_config(data: Mapping[str, Any] | None, aircraft_keys: Sequence[str]) -
     im = _choice(data, "icing_model", "cunningham2012", available_icing_models(), "icing model")
     ch = data.get("channels", list(CHANNEL_CHOICES))
     if not isinstance(ch, (list, tuple)) or not all(isinstance(c, str) for c in ch):
-        raise ConfigError(f"icing channels must be a list of names, got {ch!r}")
+        raise ConfigError(f"icing channels must be a list of names, got {_short(ch)}")
     bad = [c for c in ch if c not in CHANNEL_CHOICES]
     if bad:
         raise ConfigError(f"unknown icing channel {bad[0]!r}; valid: {', '.join(CHANNEL_CHOICES)}")
     channels = tuple(c for c in CHANNEL_CHOICES if c in ch)
     ctl = data.get("control_icing", True)
     if not isinstance(ctl, bool):
-        raise ConfigError(f"control-surface icing must be true or false, got {ctl!r}")
+        raise ConfigError(f"control-surface icing must be true or false, got {_short(ctl)}")
     ctl = ctl and bool(channels)  # the thesis's box is greyed (off) for nominal
     cls = _choice(data, "aircraft_class", "II-L", CLASSES, "MIL-F-8785C class")
     cat = _choice(data, "category", "B", CATEGORIES, "MIL-F-8785C category")

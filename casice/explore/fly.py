@@ -88,12 +88,15 @@ class FlyRequest:
 def _num(d: dict[str, Any], k: str, default: float, lo: float, hi: float, label: str,
          unit: str) -> float:
     v = d.get(k, default)
+    shown = repr(v) if len(repr(v)) <= 60 else f"{repr(v)[:40]}... ({len(repr(v))} characters)"
     try:
         x = float(v)
     except (TypeError, ValueError):
-        raise FlyError(f"{label} must be a number [{unit}], got {v!r}") from None
+        raise FlyError(f"{label} must be a number [{unit}], got {shown}") from None
+    except OverflowError:  # an integer past any float
+        x = math.inf
     if isinstance(v, bool) or not math.isfinite(x) or not lo <= x <= hi:
-        raise FlyError(f"{label} must be within {lo:g}-{hi:g} {unit}, got {v!r}")
+        raise FlyError(f"{label} must be within {lo:g}-{hi:g} {unit}, got {shown}")
     return x
 
 
