@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -16,6 +17,7 @@ from .common import (
     build_model_from_args,
     check_grid_size,
     check_out_dir,
+    check_out_file,
     parse_values,
     print_json,
     range_help,
@@ -116,7 +118,9 @@ def validate(args: argparse.Namespace) -> dict[str, list[float]]:
     ------
     CliError
         A grid value out of range, a grid past :data:`casice.commands.common.MAX_GRID_POINTS`
-        points, or an --out whose folder cannot be written.
+        points, a bank option the manoeuvre would ignore (--banks or --bank-deg outside a
+        turn or engine-out trim), a turn without bank, or an --out whose folder cannot be
+        written.
     """
     grid: dict[str, list[float]] = {}
     for opt, axis in _AXIS_OPTIONS.items():
@@ -125,13 +129,43 @@ def validate(args: argparse.Namespace) -> dict[str, list[float]]:
             grid[axis] = parse_axis(text, opt.replace("_", "-"))
     if not grid:
         grid["t_ice_min"] = parse_axis("0:10:0.5", "ice-times")
+    _check_maneuver_axes(args, grid)
     check_grid_size([len(v) for v in grid.values()])
     out = Path(args.out)
-    if not out.name or out.name in (".", ".."):
+    if not args.out or not out.name or out.name in (".", "..") or args.out.endswith("/"):
         raise CliError(f"--out must name the output files (a path without extension), got "
                        f"{args.out!r}")
+    base = out.with_suffix("") if out.suffix in (".npz", ".json") else out
+    if os.path.exists(out) and not out.is_file():  # /dev/null, a folder: not a file stem
+        kind = ("a folder" if out.is_dir() else "a device or other special file, not a "
+                "path for files")
+        eg = f" (e.g. {out}/map)" if out.is_dir() else ""
+        raise CliError(f"--out {args.out} is {kind}; give a path without extension for "
+                       f"the files <out>.npz, <out>.json and <out>.csv{eg}")
+    for ext in (".npz", ".json", ".csv", *((".nc",) if args.netcdf else ())):
+        check_out_file(Path(str(base) + ext), "--out")
     check_out_dir(out.parent, "--out")
     return grid
+
+
+def _check_maneuver_axes(args: argparse.Namespace, grid: dict[str, list[float]]) -> None:
+    """Refuse a bank or flight-path option the manoeuvre would ignore or cannot fly."""
+    man = args.maneuver
+    banked = "bank_deg" in grid or args.bank_deg is not None
+    if banked and man not in ("turn", "engine-out"):
+        opt = "--banks" if "bank_deg" in grid else "--bank-deg"
+        raise CliError(f"{opt} applies to --maneuver turn or engine-out only (got --maneuver "
+                       f"{man}, which is flown wings level)")
+    if "bank_deg" in grid and args.bank_deg is not None:
+        raise CliError("give --banks (an axis) or --bank-deg (one bank angle), not both")
+    if man == "turn":
+        if not banked:
+            raise CliError("--maneuver turn needs --banks or --bank-deg")
+        if 0.0 in grid.get("bank_deg", []) or args.bank_deg == 0:
+            raise CliError("--maneuver turn needs non-zero bank angles (0 is level flight)")
+        if any(g != 0 for g in grid.get("gamma_deg", [])):
+            raise CliError("turn trims are level turns: --gammas must be 0 with --maneuver "
+                           "turn")
 
 
 class _Bar:
@@ -186,7 +220,11 @@ def run(args: argparse.Namespace) -> int:
         for f in files:
             print(f"  wrote {f}")
     if not g.complete:
-        print(f"casice envelope: interrupted: kept the {int(g.data['solved'].sum())} points "
+        from .. import interrupt
+
+        code = interrupt.exit_status()  # 130 Ctrl-C, 143 SIGTERM
+        word = "terminated" if code == 143 else "interrupted"
+        print(f"casice envelope: {word}: kept the {int(g.data['solved'].sum())} points "
               f"of the finished blocks", file=sys.stderr)
-        return 130
+        return code
     return 0

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from .common import add_model_options, build_model_from_args
+from .common import add_model_options, build_model_from_args, check_out_dir
 
 __all__ = ["register"]
 
@@ -33,6 +33,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..report import run_report
     from ..report.run import check_writable
 
+    check_out_dir(args.out)  # empty, a file, a device, a dangling link: refused, nothing made
     check_writable(args.out)  # before building the model: a bad folder fails at once
     t0 = time.perf_counter()
     model = build_model_from_args(args)
@@ -40,7 +41,8 @@ def _run(args: argparse.Namespace) -> int:
                      aircraft_class=args.aircraft_class, category=args.category,
                      build_seconds=time.perf_counter() - t0)
     if res.interrupted:
-        print(f"casice report: interrupted during stage '{res.interrupted}'; finished stages "
+        word = "terminated" if res.exit_code == 143 else "interrupted"
+        print(f"casice report: {word} during stage '{res.interrupted}'; finished stages "
               f"are in {res.index_html}", file=sys.stderr)
     elif res.failed:
         print(f"casice report: stage(s) failed: {', '.join(res.failed)} (see "
