@@ -67,7 +67,14 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
-from .disturbances import GUST_NAMES, INTENSITIES, GustSpec, TurbulenceSpec, WindSpec
+from .disturbances import (
+    FIG7_SIGMA_FT_S,
+    GUST_NAMES,
+    INTENSITIES,
+    GustSpec,
+    TurbulenceSpec,
+    WindSpec,
+)
 from .tomlio import Range, Table
 
 __all__ = [
@@ -278,7 +285,8 @@ class Extensions:
             out.append(s)
         if self.turbulence is not None:
             t = self.turbulence
-            out.append(f"Dryden turbulence ({t.intensity if t.sigma_m_s is None else 'custom'}, "
+            name = t.intensity if t.probability is None else f"exceedance {t.probability}"
+            out.append(f"Dryden turbulence ({name if t.sigma_m_s is None else 'custom'}, "
                        f"seed {t.seed})")
         if self.gust is not None:
             out.append("a discrete 1-cosine gust")
@@ -340,7 +348,7 @@ def parse_extensions(top: Table, *, duration_s: float, t_ice0: float, t_reach: f
                         r.num("vertical_m_s", R["wind.vertical_m_s"], 0.0))
     if top.has("turbulence"):
         r = top.sub("turbulence")
-        r.only(("intensity", "seed", "sigma_m_s", "components"))
+        r.only(("intensity", "seed", "sigma_m_s", "components", "probability"))
         comps: tuple[str, ...] = GUST_NAMES
         if r.has("components"):
             raw = r.items("components", what="a list of gust names")
@@ -351,7 +359,8 @@ def parse_extensions(top: Table, *, duration_s: float, t_ice0: float, t_reach: f
             comps = tuple(raw)
         turb = TurbulenceSpec(r.text("intensity", "moderate", tuple(INTENSITIES)),
                               int(r.num("seed", R["turbulence.seed"], 1, integer=True)),
-                              r.opt_num("sigma_m_s", R["turbulence.sigma_m_s"]), comps)
+                              r.opt_num("sigma_m_s", R["turbulence.sigma_m_s"]), comps,
+                              r.text("probability", None, tuple(FIG7_SIGMA_FT_S)))
     if top.has("gust"):
         r = top.sub("gust")
         r.only(("u_m_s", "v_m_s", "w_m_s", "length_m", "hold_m", "returns", "start_s",

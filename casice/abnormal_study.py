@@ -269,7 +269,8 @@ def abnormal_section(out_dir: str | Path | None = None, *,
         if sc.ext.turbulence is not None and not turb:
             p = dryden_parameters(sc.initial.altitude_m, sc.initial.speed_m_s,
                                   m.aircraft.b_m, sc.ext.turbulence.intensity,
-                                  sc.ext.turbulence.sigma_m_s)
+                                  sc.ext.turbulence.sigma_m_s,
+                                  sc.ext.turbulence.probability)
             turb = {"intensity": p.intensity, "regime": p.regime, "sigma_m_s": p.sigma_w,
                     "L_m": p.L_u, "seed": sc.ext.turbulence.seed}
         for f, (label, t_fired, t_ice) in zip(sc.ext.failures, run.failures, strict=True):

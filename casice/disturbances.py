@@ -18,20 +18,26 @@ Phi(Omega) / V``), each integrating over 0..inf to the variance:
 - ``Phi_q = (omega / V)^2 / (1 + (4 b omega / (pi V))^2) Phi_w``
 - ``Phi_r = (omega / V)^2 / (1 + (3 b omega / (pi V))^2) Phi_v``
 
-Scale lengths and intensities (MIL-F-8785C 3.7.2.1 and the low-altitude model of 3.7.4,
-figures 10 and 11; altitudes ``h`` in feet above ground, here the model altitude over a
-sea-level ground):
+Scale lengths and intensities (MIL-F-8785C 3.7.2.1, 3.7.2.2 with figure 7, and the low-altitude
+model of 3.7.3 with figures 9, 10 and 11; altitudes ``h`` in feet above ground, here the model
+altitude over a sea-level ground):
 
-- medium/high altitude, ``h >= 2000 ft``: isotropic, ``L_u = L_v = L_w = 1750 ft`` (the Dryden
-  form, with the same ``L`` in the ``u`` and ``v``/``w`` spectra above), ``sigma_u = sigma_v =
-  sigma_w`` from figure 7 at the probability of exceedance of the intensity: light 10^-2,
-  moderate 10^-3, severe 10^-5 (:data:`FIG7_SIGMA_FT_S`, linear in altitude between its points);
+- medium/high altitude, ``h >= 2000 ft``: isotropic, ``L_u = L_v = L_w = 1750 ft`` (3.7.2.1;
+  the Dryden form, with the same ``L`` in the ``u`` and ``v``/``w`` spectra above), ``sigma_u =
+  sigma_v = sigma_w`` from figure 7. The named intensities are the figure's straight lines
+  LIGHT, MODERATE and SEVERE, "simplified variations for application to the requirements of
+  this specification" (3.7.2.2), the intensities that 3.8.2 names (:data:`FIG7_LINES_FT`). The
+  figure's probability-of-exceedance curves (10^-1 .. 10^-6, :data:`FIG7_SIGMA_FT_S`, as
+  tabulated by JSBSim's FGWinds.cpp and MATLAB's Dryden blocks) stay selectable by
+  probability (``probability="1e-3"``), linear in altitude between their points;
 - low altitude, ``h <= 1000 ft`` (``h`` clipped at 10 ft): ``L_w = h``, ``L_u = L_v = h /
   (0.177 + 0.000823 h)^1.2``, ``sigma_w = 0.1 W_20``, ``sigma_u = sigma_v = sigma_w / (0.177 +
   0.000823 h)^0.4`` with the wind at 20 ft ``W_20`` = 15, 30, 45 kt for light, moderate,
-  severe;
+  severe (figure 9, 3.7.3.1; figures 10 and 11 for the scale lengths and the ratio);
 - in between, every scale length and intensity is linear in ``h`` between its 1000 ft and
-  2000 ft values.
+  2000 ft values. This blend is the MATLAB/JSBSim convention, not the standard's: figures 10 and
+  11 hold ``L`` about 1000 ft and ``sigma_u = sigma_v = sigma_w`` above 1000 ft, and 3.8.1 runs
+  the low-altitude region to about 2000 ft.
 
 Realization: shaping filters ``H(s)`` with ``|H(j omega)|^2 = Phi(omega)`` (``u``, ``p``: first
 order; ``v``, ``w``: ``(1 + sqrt(3) T s) / (1 + T s)^2``, ``T = L / V``; ``q``, ``r``: the
@@ -44,7 +50,7 @@ filter parameters (``V``, ``h``, hence ``L`` and ``sigma``) are frozen at the ru
 condition (a linear time-invariant filter; a run that changes altitude or speed much keeps the
 turbulence of its start). The gust velocities are applied along the body axes (MIL-F-8785C
 allows this for the isotropic medium/high-altitude model; its low-altitude model defines
-``u_g`` along the mean wind, a difference of the heading-to-wind angle not modelled here).
+``u_g`` along the mean wind (3.7.5), a difference of the heading-to-wind angle not modelled here).
 
 Noise: seeded, identical in Python and C
 ----------------------------------------
@@ -59,8 +65,8 @@ transform to standard normal samples (8 per step). The seed sets the states thro
 Chosen over a precomputed noise table because the step keeps its signature ``(z, k)`` and runs
 for any length (a real-time session has no end known in advance).
 
-Discrete gust (MIL-F-8785C 3.7.3)
----------------------------------
+Discrete gust (MIL-F-8785C 3.7.1.3; lengths and magnitudes 3.7.2.3, 3.7.2.4)
+-----------------------------------------------------------------------------
 The ``1 - cos`` shape over the build-up distance ``d_m``: ``v = (v_m / 2) (1 - cos(pi x / d_m))``
 for ``0 <= x <= d_m``, ``v_m`` beyond; here optionally held for ``hold_m`` and returned with the
 mirrored shape over another ``d_m`` (the classic full ``1 - cos`` pulse), with ``x = V_trim
@@ -78,6 +84,7 @@ import numpy as np
 
 __all__ = [
     "FIG7_ALT_FT",
+    "FIG7_LINES_FT",
     "FIG7_SIGMA_FT_S",
     "GUST_NAMES",
     "INTENSITIES",
@@ -94,6 +101,7 @@ __all__ = [
     "WindSpec",
     "dryden_filter",
     "dryden_parameters",
+    "fig7_sigma_ft_s",
     "dryden_psd",
     "gust_profile",
     "noise_reference",
@@ -108,11 +116,12 @@ __all__ = [
 _FT = 0.3048  # [m/ft]
 _KT = 0.514444  # [(m/s)/kt]
 
-#: Altitudes [ft] of MIL-F-8785C figure 7 ("turbulence intensities", medium/high altitude), as
-#: read off the figure by JSBSim (FGWinds.cpp) and MATLAB's Dryden blocks.
+#: Altitudes [ft] of the probability-of-exceedance curves of MIL-F-8785C figure 7
+#: ("turbulence intensities", medium/high altitude, 3.7.2.2), as read off the figure by JSBSim
+#: (FGWinds.cpp) and MATLAB's Dryden blocks.
 FIG7_ALT_FT: tuple[float, ...] = (500.0, 1750.0, 3750.0, 7500.0, 15000.0, 25000.0, 35000.0,
                                   45000.0, 55000.0, 65000.0, 75000.0, 80000.0)
-#: RMS turbulence intensity [ft/s] of figure 7 by probability of exceedance.
+#: RMS turbulence intensity [ft/s] of the figure 7 curves, by probability of exceedance.
 FIG7_SIGMA_FT_S: dict[str, tuple[float, ...]] = {
     "2e-1": (3.2, 2.2, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     "1e-1": (4.2, 3.6, 3.3, 1.6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
@@ -122,9 +131,24 @@ FIG7_SIGMA_FT_S: dict[str, tuple[float, ...]] = {
     "1e-5": (15.6, 17.6, 23.0, 23.6, 22.1, 20.0, 16.0, 15.1, 12.1, 7.9, 6.2, 5.1),
     "1e-6": (18.7, 21.5, 28.4, 30.2, 30.7, 31.0, 25.2, 23.1, 17.5, 10.7, 8.4, 7.2),
 }
-#: Intensity name -> probability of exceedance (MIL-F-8785C 3.7.2.1).
-INTENSITIES: dict[str, str] = {"light": "1e-2", "moderate": "1e-3", "severe": "1e-5"}
-#: Intensity name -> wind speed at 20 ft [kt] of the low-altitude model (MIL-F-8785C fig. 11).
+#: The straight lines LIGHT, MODERATE and SEVERE of MIL-F-8785C figure 7, the "simplified
+#: variations for application to the requirements of this specification" (3.7.2.2) that 3.8.2
+#: names: breakpoints (altitude [ft], sigma [ft/s]), linear between them and held beyond the
+#: ends. Read off the printed figure (scan of 5 Nov 1980 in TLmaK0/avl-editor, about +-0.3
+#: ft/s): LIGHT 5 ft/s up to about 8,700 ft, then linear to 0 at 30,000 ft; MODERATE 10 ft/s up
+#: to about 11,200 ft, then linear to 0 at about 58,600 ft; SEVERE 21 ft/s from about 5,000 to
+#: 20,600 ft, then falling to about 2.7 ft/s at 80,000 ft. The reading gives the SEVERE line
+#: from 5,000 ft only; casice holds its 21 ft/s down to the 2,000 ft floor of the
+#: medium/high-altitude model (a labelled assumption).
+FIG7_LINES_FT: dict[str, tuple[tuple[float, float], ...]] = {
+    "light": ((2000.0, 5.0), (8700.0, 5.0), (30000.0, 0.0)),
+    "moderate": ((2000.0, 10.0), (11200.0, 10.0), (58600.0, 0.0)),
+    "severe": ((2000.0, 21.0), (20600.0, 21.0), (80000.0, 2.7)),
+}
+#: The named intensities (MIL-F-8785C 3.8.2: "Light, Moderate, Severe as defined in 3.7").
+INTENSITIES: tuple[str, ...] = ("light", "moderate", "severe")
+#: Intensity name -> wind speed at 20 ft [kt] of the low-altitude model (MIL-F-8785C figure 9,
+#: 3.7.3.1).
 W20_KT: dict[str, float] = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
 
 #: Gust vector (body axes): velocities [m/s] and rotary gusts [rad/s].
@@ -175,24 +199,29 @@ class TurbulenceSpec:
     Attributes
     ----------
     intensity : str
-        "light", "moderate" or "severe" (MIL-F-8785C 3.7.2.1).
+        "light", "moderate" or "severe" (MIL-F-8785C 3.8.2, the figure 7 lines of 3.7.2.2).
     seed : int
         Seed of the noise (same seed, same run, in Python and in C).
     sigma_m_s : float or None
         Override of all three RMS intensities [m/s] (the scale lengths stay MIL-F-8785C's).
     components : tuple of str
         Gust components switched on (subset of :data:`GUST_NAMES`; default all six).
+    probability : str or None
+        Above 2000 ft, use figure 7's probability-of-exceedance curve (a key of
+        :data:`FIG7_SIGMA_FT_S`, e.g. "1e-3") instead of the named line; the intensity still
+        sets the low-altitude wind ``W_20``.
     """
 
     intensity: str = "moderate"
     seed: int = 1
     sigma_m_s: float | None = None
     components: tuple[str, ...] = GUST_NAMES
+    probability: str | None = None
 
 
 @dataclass(frozen=True)
 class GustSpec:
-    """A discrete ``1 - cos`` gust (scenario table ``[gust]``; MIL-F-8785C 3.7.3).
+    """A discrete ``1 - cos`` gust (scenario table ``[gust]``; MIL-F-8785C 3.7.1.3).
 
     Attributes
     ----------
@@ -203,7 +232,7 @@ class GustSpec:
     hold_m : float
         Distance flown at the peak [m].
     returns : bool
-        Return to zero over another ``d_m`` (default); False holds the peak (the ramp of 3.7.3).
+        Return to zero over another ``d_m`` (default); False holds the peak (the ramp of 3.7.1.3).
     start_s, at_ice_min : float or None
         Start time [s], or the ice time [min] at which it starts (exactly one).
     """
@@ -258,7 +287,7 @@ class DrydenParameters:
     L_u, L_v, L_w : float
         Scale lengths [m].
     intensity : str
-        "light", "moderate", "severe" or "custom".
+        "light", "moderate", "severe", "exceedance probability <P>" or "custom".
     regime : str
         "low altitude", "transition" or "medium/high altitude".
     """
@@ -282,9 +311,26 @@ class DrydenParameters:
         return self.sigma_w * math.sqrt(c * math.pi**2 / (8 * self.b_m * self.L_w))
 
 
-def _fig7_sigma_m_s(h_ft: float, intensity: str) -> float:
-    row = FIG7_SIGMA_FT_S[INTENSITIES[intensity]]
-    return float(np.interp(h_ft, FIG7_ALT_FT, row)) * _FT
+def fig7_sigma_ft_s(h_ft: float, intensity: str = "moderate",
+                    probability: str | None = None) -> float:
+    """Figure 7 RMS intensity [ft/s] at ``h_ft`` [ft] (MIL-F-8785C 3.7.2.2).
+
+    Parameters
+    ----------
+    h_ft : float
+        Altitude [ft] (the figure's lines are held below 2000 ft and beyond their ends).
+    intensity : str
+        "light", "moderate" or "severe": the figure's straight line of that name.
+    probability : str, optional
+        A probability of exceedance (key of :data:`FIG7_SIGMA_FT_S`): that curve instead.
+    """
+    if probability is not None:
+        if probability not in FIG7_SIGMA_FT_S:
+            raise ValueError(f"unknown turbulence probability of exceedance {probability!r}; "
+                             f"valid: {', '.join(FIG7_SIGMA_FT_S)}")
+        return float(np.interp(h_ft, FIG7_ALT_FT, FIG7_SIGMA_FT_S[probability]))
+    pts = FIG7_LINES_FT[intensity]
+    return float(np.interp(h_ft, [a for a, _ in pts], [s for _, s in pts]))
 
 
 def _low_altitude(h_ft: float, intensity: str) -> tuple[float, float, float, float]:
@@ -298,7 +344,8 @@ def _low_altitude(h_ft: float, intensity: str) -> tuple[float, float, float, flo
 
 
 def dryden_parameters(h_m: float, V_m_s: float, b_m: float, intensity: str = "moderate",
-                      sigma_m_s: float | None = None) -> DrydenParameters:
+                      sigma_m_s: float | None = None,
+                      probability: str | None = None) -> DrydenParameters:
     """MIL-F-8785C scale lengths and intensities at altitude ``h_m`` (see the module text).
 
     Parameters
@@ -310,14 +357,16 @@ def dryden_parameters(h_m: float, V_m_s: float, b_m: float, intensity: str = "mo
     b_m : float
         Wing span [m] (> 0).
     intensity : str
-        "light", "moderate" or "severe".
+        "light", "moderate" or "severe" (figure 7's lines above 2000 ft, ``W_20`` below).
     sigma_m_s : float, optional
         Use this RMS intensity [m/s] for all three components instead.
+    probability : str, optional
+        Figure 7's probability-of-exceedance curve above 2000 ft instead of the named line.
 
     Raises
     ------
     ValueError
-        Unknown intensity or a non-positive speed or span.
+        Unknown intensity or probability, or a non-positive speed or span.
     """
     if intensity not in INTENSITIES:
         raise ValueError(f"unknown turbulence intensity {intensity!r}; valid: "
@@ -326,7 +375,8 @@ def dryden_parameters(h_m: float, V_m_s: float, b_m: float, intensity: str = "mo
         raise ValueError(f"turbulence needs a positive speed and span, got V = {V_m_s} m/s, "
                          f"b = {b_m} m")
     h_ft = max(float(h_m), 0.0) / _FT
-    hi_L, hi_sig = 1750.0 * _FT, _fig7_sigma_m_s(max(h_ft, 2000.0), intensity)
+    hi_L = 1750.0 * _FT
+    hi_sig = fig7_sigma_ft_s(max(h_ft, 2000.0), intensity, probability) * _FT
     if h_ft <= 1000.0:
         L_uv, L_w, s_uv, s_w = _low_altitude(h_ft, intensity)
         regime = "low altitude"
@@ -342,7 +392,7 @@ def dryden_parameters(h_m: float, V_m_s: float, b_m: float, intensity: str = "mo
         s_uv = lo[2] + f * (hi_sig - lo[2])
         s_w = lo[3] + f * (hi_sig - lo[3])
         regime = "transition"
-    name = intensity
+    name = intensity if probability is None else f"exceedance probability {probability}"
     if sigma_m_s is not None:
         s_uv = s_w = float(sigma_m_s)
         name = "custom"

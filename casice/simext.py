@@ -114,7 +114,7 @@ class LoopExtension:
         if spec.turbulence is not None:
             t = spec.turbulence
             par = dist.dryden_parameters(self.h0, self.V0, model.aircraft.b_m, t.intensity,
-                                         t.sigma_m_s)
+                                         t.sigma_m_s, t.probability)
             self.filter = dist.dryden_filter(par, self.dt, t.components)
         names: list[str] = []
         if self.lag is not None:

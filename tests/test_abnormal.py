@@ -56,12 +56,18 @@ def test_tables_parse_into_extensions():
     assert f[2].label == "vane" and f[2].bias == pytest.approx(math.radians(1.5))
     assert "alpha sensor bias +1.5 deg at t = 1 s" in e.describe()
     assert not parse_scenario(_sc()).ext.active
+    assert e.turbulence.probability is None
+    pr = parse_scenario(_sc(turbulence={"probability": "1e-3"})).ext.turbulence
+    assert pr.probability == "1e-3"
+    assert "exceedance 1e-3" in str(parse_scenario(
+        _sc(turbulence={"probability": "1e-3"})).ext.describe())
 
 
 @pytest.mark.parametrize("tables, msg", [
     ({"turbulance": {}}, "'turbulance' is unknown (did you mean 'turbulence'?)"),
     ({"turbulence": {"intensity": "extreme"}}, "must be one of light, moderate, severe"),
     ({"turbulence": {"seed": 1.5}}, "'turbulence.seed' must be a whole number"),
+    ({"turbulence": {"probability": "1e-7"}}, "must be one of 2e-1, 1e-1, 1e-2"),
     ({"turbulence": {"components": ["x_g"]}}, "components[0]' must be one of u_g"),
     ({"wind": {"speed_m_s": -3.0}}, "'wind.speed_m_s' must be in [0, 100]"),
     ({"gust": {"w_m_s": 3.0}}, "'gust' needs one of start_s or at_ice_min"),

@@ -34,16 +34,51 @@ def test_generator_in_the_graph_equals_the_integer_reference():
         d.rng_seed_states(-1)
 
 
+# MIL-F-8785C figure 7's straight lines LIGHT / MODERATE / SEVERE (3.7.2.2; the intensities 3.8.2
+# names), read off the printed figure (shared reference hq/turbulence.md, about +-0.3 ft/s):
+# LIGHT 5 ft/s to 8,700 ft then linear to 0 at 30,000 ft; MODERATE 10 ft/s to 11,200 ft then
+# linear to 0 at 58,600 ft; SEVERE 21 ft/s from 5,000 to 20,600 ft then to 2.7 ft/s at 80,000 ft.
+# The values below are worked by hand from those readings (14,600 ft: the reference's own table).
+PRINTED_LINES_FT_S = {
+    5000.0: (5.0, 10.0, 21.0),
+    14600.0: (3.5, 9.1, 21.0),                 # the reference's table at the thesis condition
+    25000.0: (5.0 * 5000 / 21300,              # 1.17
+              10.0 * 33600 / 47400,            # 7.09
+              21.0 - 18.3 * 4400 / 59400),     # 19.64
+}
+
+
+@pytest.mark.parametrize("h_ft", sorted(PRINTED_LINES_FT_S))
+def test_named_intensities_are_the_printed_lines_of_figure_7(h_ft):
+    # 0.3 ft/s: the reading accuracy of the scanned figure (the reference's stated spread)
+    for name, printed in zip(("light", "moderate", "severe"), PRINTED_LINES_FT_S[h_ft],
+                             strict=True):
+        p = d.dryden_parameters(h_ft * FT, 125.0, B_CIT, name)
+        assert p.sigma_u == p.sigma_v == p.sigma_w
+        assert p.sigma_w / FT == pytest.approx(printed, abs=0.3), (h_ft, name)
+
+
+def test_probability_curves_stay_selectable():
+    # the 10^-2 / 10^-3 / 10^-5 exceedance curves at 14,600 ft: 4.71, 8.11, 22.18 ft/s (the
+    # reference's table, from JSBSim's FGWinds.cpp tabulation, linear between 7,500 and 15,000 ft)
+    for prob, sig in (("1e-2", 4.71), ("1e-3", 8.11), ("1e-5", 22.18)):
+        p = d.dryden_parameters(14600 * FT, 125.0, B_CIT, "moderate", probability=prob)
+        assert p.sigma_w / FT == pytest.approx(sig, abs=0.01)  # the table's rounding
+        assert p.intensity == f"exceedance probability {prob}"
+    with pytest.raises(ValueError, match="unknown turbulence probability"):
+        d.dryden_parameters(4450.0, 125.0, B_CIT, "moderate", probability="1e-7")
+
+
 def test_scale_lengths_and_intensities_follow_mil_f_8785c():
-    # medium/high altitude: L = 1750 ft, sigma from figure 7 (linear between 7500 and 15000 ft)
+    # medium/high altitude: L = 1750 ft (3.7.2.1), sigma from figure 7's MODERATE line (3.7.2.2):
+    # 10 ft/s to 11,200 ft, then linear to 0 at 58,600 ft
     p = d.dryden_parameters(4450.0, 125.0, B_CIT, "moderate")
     h_ft = 4450.0 / FT
-    sig = (10.1 + (h_ft - 7500) / 7500 * (8.0 - 10.1)) * FT
+    sig = 10.0 * (58600 - h_ft) / (58600 - 11200) * FT
     assert p.regime == "medium/high altitude"
     assert p.L_u == p.L_v == p.L_w == pytest.approx(1750 * FT)
     assert p.sigma_u == p.sigma_v == p.sigma_w == pytest.approx(sig)
-    assert d.dryden_parameters(4450.0, 125.0, B_CIT, "severe").sigma_w == pytest.approx(
-        (23.6 + (h_ft - 7500) / 7500 * (22.1 - 23.6)) * FT)
+    assert d.dryden_parameters(4450.0, 125.0, B_CIT, "severe").sigma_w == pytest.approx(21 * FT)
     # low altitude: L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2, sigma_w = 0.1 W20
     p = d.dryden_parameters(250.0, 100.0, B_CIT, "severe")
     h = 250.0 / FT
@@ -53,7 +88,8 @@ def test_scale_lengths_and_intensities_follow_mil_f_8785c():
     assert p.L_u == p.L_v == pytest.approx(h / f**1.2 * FT)
     assert p.sigma_w == pytest.approx(0.1 * 45 * KT)
     assert p.sigma_u == p.sigma_v == pytest.approx(0.1 * 45 * KT / f**0.4)
-    # transition: linear in altitude between the 1000 ft and 2000 ft values
+    # transition: linear in altitude between the 1000 ft and 2000 ft values (the MATLAB/JSBSim
+    # convention, not the standard's)
     lo = d.dryden_parameters(1000 * FT, 100.0, B_CIT, "light")
     hi = d.dryden_parameters(2000 * FT, 100.0, B_CIT, "light")
     mid = d.dryden_parameters(1500 * FT, 100.0, B_CIT, "light")
