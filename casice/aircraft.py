@@ -49,8 +49,15 @@ _US_KEYS = set(INTERNAL_DERIVATIVES) | {"CLa", "CDa", "CL0"}
 _AILERON_DERIVS = ("CYda", "Clda", "Cnda")
 _TOP_KEYS = {
     "format", "meta", "sources", "mass", "geometry", "lift", "drag", "derivatives",
-    "check_derivatives", "engines", "limits", "reference", "stall",
+    "check_derivatives", "engines", "limits", "reference", "stall", "ice",
 }  # fmt: skip
+#: Defaults of the optional ``[ice]`` table (accretion geometry and anti-ice bleed), with their
+#: basis (docs/weather.md): the accretion chord defaults to the mean aerodynamic chord; the
+#: thickness ratio 0.12 is the FAA Icing Handbook's projected height h = 0.12 c (DOT/FAA/CT-88/8-1
+#: Example 2-3); the bleed fraction 0.03 is JSBSim's engine/BR710.xml <bleed>0.03</bleed>
+#: (an Aero-Matic default, not a measured figure; a Dash 8 manual figure quoted by pilots is
+#: +1.5 % power; no business-jet flight-manual figure was found).
+ICE_DEFAULTS: dict[str, float] = {"thickness_ratio": 0.12, "anti_ice_bleed": 0.03}
 _REFERENCE_KEYS = ("V_m_s", "h_m", "rho_kg_m3", "CL", "CD", "alpha_rad")
 _META_KEYS = ("name", "title", "description", "derivative_convention", "aileron_convention",
               "stall_tables")
@@ -114,6 +121,11 @@ RANGES: dict[str, Range] = {
     "limits.aileron_deg[i]": Range(-60.0, 60.0, "deg", "as elevator"),
     "limits.rudder_deg[i]": Range(-60.0, 60.0, "deg", "as elevator"),
     "limits.throttle[i]": Range(0.0, 1.0, "", "fraction of the maximum thrust"),
+    "ice.chord_m": Range(0.1, 30.0, "m", "chord for droplet impingement (default: geometry.c_m)"),
+    "ice.thickness_ratio": Range(0.04, 0.25, "", "t/c of the leading-edge section (default "
+                                 "0.12, the handbook's h = 0.12 c)"),
+    "ice.anti_ice_bleed": Range(0.0, 0.3, "", "anti-ice bleed: available thrust times (1 - b) "
+                                "(default 0.03, JSBSim BR710 Aero-Matic)"),
     **STALL_RANGES,
 }
 
@@ -184,6 +196,14 @@ class Aircraft:
     check_derivatives: dict[str, float] = field(default_factory=dict)
     convention: str = "us"
     description: str = ""
+    ice_chord_m: float | None = None
+    thickness_ratio: float = ICE_DEFAULTS["thickness_ratio"]
+    anti_ice_bleed: float = ICE_DEFAULTS["anti_ice_bleed"]
+
+    @property
+    def accretion_chord_m(self) -> float:
+        """Chord used for droplet impingement [m] (``[ice] chord_m``, else the mean chord)."""
+        return self.c_m if self.ice_chord_m is None else self.ice_chord_m
 
     @property
     def weight_N(self) -> float:
@@ -499,6 +519,12 @@ def _parse(path: str, data: dict[str, Any]) -> Aircraft:
     chk.only(allowed, what=f"is not a {conv}-convention derivative name")
     check = {k: chk.num(k, R["check_derivatives.<name>"]) for k in chk}
 
+    ice = top.sub("ice", required=False)
+    ice.only(("chord_m", "thickness_ratio", "anti_ice_bleed"))
+    ice_chord = ice.opt_num("chord_m", R["ice.chord_m"])
+    tc = ice.num("thickness_ratio", R["ice.thickness_ratio"], ICE_DEFAULTS["thickness_ratio"])
+    bleed = ice.num("anti_ice_bleed", R["ice.anti_ice_bleed"], ICE_DEFAULTS["anti_ice_bleed"])
+
     return Aircraft(
         name=name,
         title=title,
@@ -521,4 +547,7 @@ def _parse(path: str, data: dict[str, Any]) -> Aircraft:
         check_derivatives=check,
         convention=conv,
         description=description,
+        ice_chord_m=ice_chord,
+        thickness_ratio=tc,
+        anti_ice_bleed=bleed,
     )

@@ -349,10 +349,12 @@ def _functions(model: Model, req: EscapeRequest, smooth: bool = True
     x, u = _full(s, w)
     pe = ca.vertcat(s[5], p[1:])
     xd = model.f(x, u, pe)
-    if smooth:
+    if smooth and model.weather.band_from_params:
         tdot = smooth_ice_rate(s[4], s[5], p[2], p[3], p[4], req.band_width_m, req.t_eps_min)
+    elif smooth:  # a weather: its cloud edges as tanh ramps of the band width
+        tdot = model.ice_rate(s[4], s[0], s[5], p, smooth_m=req.band_width_m)
     else:
-        tdot = model.icing.ice_rate(s[4], s[5], p[2], p[3], p[4])
+        tdot = model.ice_rate(s[4], s[0], s[5], p)
     sdot = ca.vertcat(*(xd[i] for i in _IX12), tdot)
     f = ca.Function("escape_dynamics", [s, w, p], [sdot], {"cse": True})
     y = model.out(x, u, pe)
@@ -543,8 +545,11 @@ def simulate_controls(model: Model, start: dict[str, np.ndarray], de: np.ndarray
         F = augmented_dynamics(model)
     else:
         f = model.f(xs[:12], u, ca.vertcat(xs[12], p[1:]))
-        td = smooth_ice_rate(xs[11], xs[12], p[2], p[3], p[4], smooth_counter.band_width_m,
-                             smooth_counter.t_eps_min)
+        if model.weather.band_from_params:
+            td = smooth_ice_rate(xs[11], xs[12], p[2], p[3], p[4], smooth_counter.band_width_m,
+                                 smooth_counter.t_eps_min)
+        else:
+            td = model.ice_rate(xs[11], xs[0], xs[12], p, smooth_m=smooth_counter.band_width_m)
         F = ca.Function("smooth_sim", [xs, u, p], [ca.vertcat(f, td)])
     xk = xs
     for _ in range(k):

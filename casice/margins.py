@@ -309,7 +309,7 @@ def margin_function(model: Any, *, golden_iters: int = 22, root_iters: int = 12,
     rv, _ = stall_f(tk, x, u, p)
     t_S = ca.if_else(ca.fabs(rv) < 1e-9, tk, ca.if_else(rv > 0, ca.inf, 0.0))
     t_loss = ca.fmin(t_T, t_S)
-    rate = 60.0 * model.icing.ice_rate(h, t, p[2], p[3], p[4])  # [min/min]
+    rate = 60.0 * model.ice_rate(h, x[0], t, p)  # [min/min]
     ttl = ca.if_else(t_loss <= t, 0.0,
                      ca.if_else(ca.logic_or(t_loss == ca.inf, rate <= 0), ca.inf,
                                 (t_loss - t) * 60.0 / ca.fmax(rate, 1e-12)))

@@ -107,6 +107,14 @@ RANGES: dict[str, Range] = {
                                 "for the one not given; checked)"),
     "params.h_ice_max_m": Range(0.0, _H, "m", "the atmosphere model's range"),
     "params.melt_rate": Range(0.0, 100.0, "min/min", "as the icing file's band.melt_rate"),
+    "ice_protection.detector_mm": Range(0.0, 20.0, "mm", "accreted ice that trips the "
+                                        "detector (auto anti-ice)", lo_open=True),
+    "ice_protection.boots.period_s": Range(5.0, 3600.0, "s", "between inflations; 60-120 "
+                                           "typical"),
+    "ice_protection.boots.residual": Range(0.0, 1.0, "", "fraction of the ice left after an "
+                                           "inflation"),
+    "ice_protection.boots.first_s": Range(0.0, 1e6, "s", "first inflation (default: one "
+                                          "period)"),
     "autopilot.gains.<group>.<gain>": Range(0.0, 100.0, "SI", "every shipped gain is positive "
                                             "and below 2; the laws carry the signs"),
     "autopilot.gains.altitude_speed.theta_limit_deg": Range(0.0, 45.0, "deg", "pitch-command "
@@ -306,6 +314,9 @@ class Scenario:
         :data:`casice.abnormal.EXT_TABLES`; all off by default).
     protection : Protection
         The alpha limiter (``[protection]``; off by default).
+    ice_protection : casice.ice_protection.ProtectionSpec or None
+        Anti-ice, detector and boots (``[ice_protection]``; anti-ice off, no boots by default).
+        ``[weather]`` (a file name or the weather tables inline) goes into ``model["weather"]``.
     """
 
     name: str
@@ -324,6 +335,7 @@ class Scenario:
     source: str = ""
     ext: Extensions = field(default_factory=Extensions)
     protection: Protection = field(default_factory=Protection)
+    ice_protection: Any = None
 
     @property
     def n_steps(self) -> int:
@@ -398,7 +410,7 @@ def parse_scenario(data: dict[str, Any], name: str = "scenario", source: str = "
     top = Table(data, src, "", ScenarioError)
     top.only(("title", "description", "duration_s", "dt_s", "linearize_every_s", "ice_counter",
               "model", "initial", "params", "autopilot", "inputs", "safety", "protection",
-              *EXT_TABLES))
+              "weather", "ice_protection", *EXT_TABLES))
     title = top.text("title", name)
     description = top.text("description", "")
     duration = top.num("duration_s", R["duration_s"])
@@ -437,6 +449,11 @@ def parse_scenario(data: dict[str, Any], name: str = "scenario", source: str = "
         raise mr.fail("icing_model", f"names an icing model that cannot be used: {exc}"
                       ) from None
     t_max = icing.t_model_max_min
+    if top.has("weather"):
+        model["weather"] = _parse_weather_table(top.sub("weather"), src)
+    ice_prot = _parse_ice_protection(top.sub("ice_protection", required=False))
+    if ice_prot.anti_ice == "on":
+        model["anti_ice"] = True
 
     ir = top.sub("initial", required=False)
     ir.only(("altitude_m", "speed_m_s", "t_ice_min", "maneuver", "gamma_deg", "bank_deg"))
@@ -523,7 +540,42 @@ def parse_scenario(data: dict[str, Any], name: str = "scenario", source: str = "
         autopilot=autopilot, inputs=inputs, safety=safety,
         linearize_every_s=every, ice_counter=ice_counter, source=source, ext=ext,
         protection=_parse_protection(top.sub("protection", required=False)),
+        ice_protection=ice_prot,
     )
+
+
+def _parse_weather_table(t: Table, src: str) -> Any:
+    """``[weather]``: ``file = "<shipped name or path>"``, or the weather file's tables inline."""
+    from .weather import WeatherDataError, load_weather, parse_weather
+
+    if t.has("file"):
+        t.only(("file",), hint="(give either file or the tables of a weather file)")
+        try:
+            return load_weather(t.text("file"))
+        except WeatherDataError as exc:
+            raise t.fail("file", f"names a weather that cannot be used: {exc}") from None
+    try:
+        return parse_weather(t.data, f"{src}: [weather]", "weather")
+    except WeatherDataError as exc:
+        raise ScenarioError(str(exc)) from None
+
+
+def _parse_ice_protection(t: Table) -> Any:
+    """``[ice_protection]``: anti_ice, detector_mm and an optional ``[ice_protection.boots]``."""
+    from .ice_protection import ANTI_ICE_MODES, BootSpec, ProtectionSpec
+
+    R = RANGES
+    t.only(("anti_ice", "detector_mm", "boots"))
+    boots = None
+    if t.has("boots"):
+        b = t.sub("boots")
+        b.only(("period_s", "residual", "failed", "first_s"))
+        boots = BootSpec(b.num("period_s", R["ice_protection.boots.period_s"], 60.0),
+                         b.num("residual", R["ice_protection.boots.residual"], 0.2),
+                         b.flag("failed", False),
+                         b.opt_num("first_s", R["ice_protection.boots.first_s"]))
+    return ProtectionSpec(t.text("anti_ice", "off", ANTI_ICE_MODES),
+                          t.num("detector_mm", R["ice_protection.detector_mm"], 0.5), boots)
 
 
 def _parse_protection(t: Table) -> Protection:

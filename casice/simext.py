@@ -265,7 +265,7 @@ class LoopExtension:
             xdot = m.f_dist(x, u_pl, p_eff, self._disturbance(x, t_ice, p[1], g))
         else:
             xdot = m.f(x, u_pl, p_eff)
-        parts = [xdot, m.icing.ice_rate(x[11], t_ice, p[2], p[3], p[4])]
+        parts = [xdot, m.ice_rate(x[11], x[0], t_ice, p)]
         if self.lag is not None:
             for j in range(2):
                 cmd = u[5 + j]

@@ -108,7 +108,7 @@ def augmented_dynamics(model: Model) -> ca.Function:
     t_ice = xs[12]
     p_eff = ca.vertcat(t_ice, p[1:])
     xdot = model.f(xs[:12], u, p_eff)
-    tdot = model.icing.ice_rate(xs[11], t_ice, p[2], p[3], p[4])
+    tdot = model.ice_rate(xs[11], xs[0], t_ice, p)
     return ca.Function("casice_sim_dynamics", [xs, u, p], [ca.vertcat(xdot, tdot)],
                        ["xs", "u", "p"], ["xsdot"])
 
@@ -329,6 +329,10 @@ def build_closed_loop(model: Model, scenario: Scenario | str, dt: float | None =
         names += list(lim.state_names)
     latched = [i for i, pi in enumerate(sc.inputs) if pi.at_ice_min is not None]
     names += [f"latch_{i}_s" for i in latched]
+    prot = sc.ice_protection
+    auto_ai = prot is not None and prot.anti_ice == "auto"
+    if auto_ai:  # the ice detector's latch: 0 until it trips, then anti-ice on (1)
+        names += ["anti_ice_on"]
     # --- simext (disturbances, engine lag, failures, live pilot): its states come last
     ext = None
     if sc.ext.active or piloted:
@@ -432,12 +436,33 @@ def build_closed_loop(model: Model, scenario: Scenario | str, dt: float | None =
     u = ca.vertcat(*(ca.fmin(ca.fmax(v, lo[j]), hi[j]) for j, v in enumerate(u_parts)))
 
     ext_next: list[Any] = []
+    prot_next: list[Any] = []
+    u_plant = u
+    if auto_ai:  # anti-ice on after the detector trips: its bleed scales the thrust (linear
+        # in the throttle, so thr (1 - b) is T (1 - b) exactly)
+        on = z[ix["anti_ice_on"]]
+        keep = 1.0 - model.unbled_aircraft.anti_ice_bleed * on
+        u_plant = ca.vertcat(u[:5], u[5] * keep, u[6] * keep)
     if ext is not None:  # --- simext: failures, engine lag and disturbances in the plant step
-        xs_next, u, ext_next = ext.plant_step(u, p)
+        xs_next, u_ext, ext_next = ext.plant_step(u_plant, p)
+        u = u_ext if not auto_ai else u
     else:
         plant = plant_step(model, dt)
-        xs_next = plant(z[:13], u, p)
-    z_next = ca.vertcat(xs_next, *ctrl_next, *latch_next, *ext_next)
+        xs_next = plant(z[:13], u_plant, p)
+    if prot is not None:
+        from .accretion import T_ICE_MM
+        from .ice_protection import boot_shed
+
+        t_next = xs_next[12]
+        if auto_ai:  # no growth once on (melting goes on); the detector trips on the ice
+            t_next = ca.if_else(on > 0.5, ca.fmin(t_next, t_ice), t_next)
+            prot_next.append(ca.if_else(ca.logic_or(on > 0.5,
+                                                    t_ice * T_ICE_MM >= prot.detector_mm),
+                                        1.0, 0.0))
+        if prot.boots is not None:
+            t_next = boot_shed(prot.boots, t, dt, t_next)
+        xs_next = ca.vertcat(xs_next[:12], t_next)
+    z_next = ca.vertcat(xs_next, *ctrl_next, *latch_next, *prot_next, *ext_next)
     if ext is None:
         step = ca.Function("casice_closed_loop_step", [z, k], [z_next, u], ["z", "k"],
                            ["z_next", "u"])

@@ -13,6 +13,7 @@ import numpy as np
 from .aircraft import Aircraft, load_aircraft
 from .atmosphere import G0_M_S2, isa
 from .icing import IcingModel, load_icing_params, resolve_channels
+from .weather import Weather, ice_rate_expression, load_weather, thesis_band
 
 __all__ = [
     "ALPHA_CAP_RAD",
@@ -145,7 +146,8 @@ class Model:
     output_units = OUTPUT_UNITS
 
     def __init__(self, aircraft: Aircraft, icing: IcingModel, icing_preset: str,
-                 control_icing: bool, icing_model: str):
+                 control_icing: bool, icing_model: str, weather: Weather | None = None,
+                 anti_ice: bool = False, unbled_aircraft: Aircraft | None = None):
         self._blend_fn: ca.Function | None = None
         self._jac_fn: ca.Function | None = None
         self._cache: dict[str, Any] = {}
@@ -156,6 +158,14 @@ class Model:
         self.icing_preset = icing_preset
         self.control_icing = control_icing
         self.icing_model = icing_model
+        #: The weather the ice counter's rate comes from (default: the thesis band of the
+        #: model parameters h_ice_min_m, h_ice_max_m, melt_rate, exactly as before issue 24).
+        self.weather: Weather = weather if weather is not None else thesis_band(
+            icing.params.h_min_m, icing.params.h_max_m, icing.params.melt_rate, True)
+        #: Anti-ice on: no growth on the protected surfaces, available thrust times (1 - b).
+        self.anti_ice = bool(anti_ice)
+        #: The aircraft before the anti-ice bleed (``aircraft`` has the bled engines).
+        self.unbled_aircraft = unbled_aircraft if unbled_aircraft is not None else aircraft
         self.default_params = np.array(
             [0.0, aircraft.mass_kg, icing.params.h_min_m, icing.params.h_max_m,
              icing.params.melt_rate]
@@ -172,6 +182,23 @@ class Model:
         self.specific_force = ca.Function(
             "casice_specific_force", [sym.x, sym.u, sym.p], [spf], ["x", "u", "p"], ["f_b"],
             CSE_OPTS)
+
+    def ice_rate(self, h: Any, V: Any, t_min: Any, p: Any, smooth_m: float | None = None
+                 ) -> Any:
+        """d t_ice / d t [min per s] of the ice counter at altitude ``h`` and airspeed ``V``.
+
+        The thesis band of the parameters (``p[2:5]``, the default weather): exactly
+        :meth:`casice.icing.IcingModel.ice_rate`. Any other weather:
+        :func:`casice.weather.ice_rate_expression` (accretion physics, melting, the 10-min cap,
+        anti-ice). ``smooth_m``: smooth cloud edges for IPOPT (not for the band of the
+        parameters, whose smooth form lives in :mod:`casice.escape`).
+        """
+        if self.weather.band_from_params:
+            return self.icing.ice_rate(h, t_min, p[2], p[3], p[4])
+        ac = self.aircraft
+        return ice_rate_expression(self.weather, h, V, t_min, ac.accretion_chord_m,
+                                   ac.thickness_ratio, self.icing.params.t_model_max_min,
+                                   1.0 if self.anti_ice else 0.0, smooth_m)
 
     # -- vectors by name ---------------------------------------------------------------------
     @staticmethod
@@ -770,7 +797,8 @@ def _solve_affine(expr: ca.SX, var: ca.SX) -> ca.SX:
 
 def build_model(aircraft: Aircraft | str = "citation2", icing: str = "all",
                 control_icing: bool = True, icing_model: str = "cunningham2012",
-                k_set: str | None = None, beyond_severe: str | None = None) -> Model:
+                k_set: str | None = None, beyond_severe: str | None = None,
+                weather: Weather | str | None = None, anti_ice: bool = False) -> Model:
     """Build the symbolic aircraft model.
 
     Parameters
@@ -789,6 +817,12 @@ def build_model(aircraft: Aircraft | str = "citation2", icing: str = "all",
     beyond_severe
         Past the end of the icing data (5 min): "hold" every effect (default, from the icing
         file) or "extrapolate" the linear factors to t_model_max (uncalibrated).
+    weather
+        The weather the ice counter's rate comes from: a :class:`~casice.weather.Weather`, a
+        shipped name or a file path; default the thesis band of the model parameters.
+    anti_ice
+        Anti-ice on: the counter does not grow, and the available thrust is multiplied by
+        ``1 - aircraft.anti_ice_bleed`` everywhere (trim, simulation, margins, C code).
 
     Returns
     -------
@@ -796,6 +830,12 @@ def build_model(aircraft: Aircraft | str = "citation2", icing: str = "all",
         With ``f`` (``casice_dynamics``), ``out``, ``aero`` and the vector names and units.
     """
     ac = aircraft if isinstance(aircraft, Aircraft) else load_aircraft(aircraft)
+    unbled = ac
+    if anti_ice:
+        from .ice_protection import bled_aircraft
+
+        ac = bled_aircraft(ac)
+    wx = load_weather(weather) if isinstance(weather, str) else weather
     channels = resolve_channels(icing, control_icing)
     params = load_icing_params(icing_model)
     use_tables = ac.stall_tables == "icing"
@@ -810,4 +850,5 @@ def build_model(aircraft: Aircraft | str = "citation2", icing: str = "all",
                 rs = st.get("resample") or None
                 im.tables[key] = StallTable.build(tname, st["alpha_deg"], st["t_min"],
                                                   st["values"], tuple(rs) if rs else None)
-    return Model(ac, im, icing, control_icing and icing != "nominal", params.name)
+    return Model(ac, im, icing, control_icing and icing != "nominal", params.name, wx, anti_ice,
+                 unbled)

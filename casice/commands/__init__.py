@@ -8,4 +8,5 @@ Each module defines ``register(subparsers)`` that adds its parser and sets ``fun
 __all__ = ["MODULES"]
 
 MODULES: tuple[str, ...] = ("report", "trim", "envelope", "modes", "simulate", "codegen",
-                            "realtime", "explore", "uq", "sweep", "escape")
+                            "realtime", "explore", "uq", "sweep", "escape",
+                            "encounter")

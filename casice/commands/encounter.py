@@ -1,0 +1,104 @@
+"""``casice encounter``: ice accretion in a weather and the time until level flight is lost."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import (
+    CliError,
+    add_model_options,
+    bounded_float,
+    build_model_from_args,
+    condition_defaults,
+    print_json,
+    range_help,
+)
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "encounter", help="accretion rate in a weather and the time until level flight is lost",
+        description="Droplet impingement and Messinger freezing at one speed and altitude "
+                    "(FAA Icing Handbook method; docs/weather.md): the accretion rate and its "
+                    "intensity, the minutes of flight until level flight is lost with and "
+                    "without anti-ice (its bleed included), and the stall margin then. Give "
+                    "--weather FILE, or --lwc, --mvd and --sat together.")
+    add_model_options(p)
+    p.add_argument("--weather", default=None, metavar="NAME|FILE",
+                   help="shipped weather name (thesis_band, severe_reference, "
+                        "freezing_level_2000m) or weather .toml file")
+    p.add_argument("--lwc", type=bounded_float("--lwc", 0.0, 5.0, "g/m^3", why="liquid water "
+                   "content; Appendix C intermittent maximum reaches 2.9"), default=None,
+                   metavar="G_M3", help=f"liquid water content, {range_help('--lwc')}")
+    p.add_argument("--mvd", type=bounded_float("--mvd", 1.0, 500.0, "um", why="median volumetric "
+                   "diameter; Appendix C 15-50, freezing drizzle to 500"), default=None,
+                   metavar="UM", help=f"median volumetric diameter, {range_help('--mvd')}")
+    p.add_argument("--sat", type=bounded_float("--sat", -60.0, 30.0, "degC", why="static air "
+                   "temperature"), default=None, metavar="DEGC",
+                   help=f"static air temperature, {range_help('--sat')}")
+    p.add_argument("--altitude", type=bounded_float("--altitude"), default=None, metavar="M",
+                   help=f"altitude, {range_help('--altitude')} (default: the aircraft's "
+                        f"reference)")
+    p.add_argument("--speed", type=bounded_float("--speed"), default=None, metavar="M_S",
+                   help=f"true airspeed, {range_help('--speed')} (default: the aircraft's "
+                        f"reference)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=run)
+
+
+def _weather(args: argparse.Namespace):
+    from ..icing_encounter import point_weather
+    from ..weather import WeatherDataError, load_weather
+
+    point = [args.lwc, args.mvd, args.sat]
+    if args.weather is not None:
+        if any(v is not None for v in point):
+            raise CliError("encounter: give --weather or --lwc/--mvd/--sat, not both")
+        try:
+            return load_weather(args.weather)
+        except WeatherDataError as exc:
+            raise CliError(f"--weather: {exc}") from None
+    if any(v is None for v in point):
+        missing = [n for n, v in zip(("--lwc", "--mvd", "--sat"), point, strict=True)
+                   if v is None]
+        raise CliError(f"encounter: needs --weather FILE, or --lwc, --mvd and --sat together "
+                       f"(missing {', '.join(missing)})")
+    return point_weather(args.lwc, args.mvd, args.sat)
+
+
+def _fmt(v: float | None, unit: str, never: str = "never") -> str:
+    return never if v is None else f"{v:.2f} {unit}"
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..icing_encounter import weather_encounter
+
+    wx = _weather(args)
+    model = build_model_from_args(args)
+    h, V = condition_defaults(model, args)
+    e = weather_encounter(wx, V, h, model)
+    d = e.to_dict()
+    if args.json:
+        print_json(d)
+        return 0
+    print(f"encounter at {V:g} m/s, {h:g} m, SAT {e.sat_C:.1f} C"
+          + (f", LWC {e.lwc_g_m3:g} g/m^3, MVD {e.mvd_um:g} um" if e.lwc_g_m3 else
+             ", outside any physical cloud layer"))
+    print(f"  K0 {d['K0']:.4f}, collection efficiency {d['collection_efficiency']:.3f}, "
+          f"stagnation {d['stagnation_collection_efficiency']:.3f}, water catch "
+          f"{d['water_catch_kg_s_m'] * 1e3:.3f} g/s per m of span")
+    ff = d["freezing_fraction"]
+    kind = "rime" if ff >= 1.0 else ("glaze" if ff > 0 else "no freezing")
+    print(f"  freezing fraction {ff:.3f} ({kind}); accretion {d['ice_rate_mm_min']:.3f} mm/min "
+          f"at the leading edge: {e.intensity}, {d['ice_rate_min_per_min']:.3f} min of ice "
+          f"time per minute")
+    print(f"  level flight lost after {_fmt(e.t_level_flight_lost_min, 'min of flight')} "
+          f"without anti-ice (ice time {_fmt(e.t_ice_level_loss_min, 'min')}); stall margin "
+          f"then {_fmt(e.stall_margin_deg, 'deg', 'n/a')}")
+    print(f"  with anti-ice (bleed {e.anti_ice_bleed:g}: thrust x {1 - e.anti_ice_bleed:g}): "
+          f"{_fmt(e.t_level_flight_lost_anti_ice_min, 'min', 'never lost (no growth)')}; "
+          f"the bled aircraft would lose it at ice time "
+          f"{_fmt(e.t_ice_level_loss_bleed_min, 'min')}")
+    return 0
