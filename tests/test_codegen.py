@@ -61,6 +61,10 @@ def _random_points(model, n, seed=1):
         yield x, u, p, t_ice
 
 
+#: The generated Functions that take the simulation state xs[13] (the others take x[12]).
+_XS_FUNCTIONS = ("casice_step", "casice_sim_outputs", "casice_sim_dynamics")
+
+
 def _rel(a, b):
     a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300), initial=0.0))
@@ -75,7 +79,7 @@ def test_generated_c_equals_casadi_on_every_output(model, any_build):
     for x, u, p, t_ice in _random_points(model, 100):
         xs = np.r_[x, t_ice]
         for name in built.functions:
-            args = (xs, u, p) if name in ("casice_step", "casice_sim_outputs") else (x, u, p)
+            args = (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
             ref = funcs[name](*args)
             ref = ref if isinstance(ref, tuple) else (ref,)
             got_ext = ext[name](*args)
@@ -103,7 +107,7 @@ def test_both_table_kernels_compiled_and_agree(model, built, built_generic):
     for x, u, p, t_ice in _random_points(model, 60, seed=7):
         xs = np.r_[x, t_ice]
         for name in built.functions:
-            args = (xs, u, p) if name in ("casice_step", "casice_sim_outputs") else (x, u, p)
+            args = (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
             for a, b in zip(fast.call(name, *args), generic.call(name, *args), strict=True):
                 worst[name] = max(worst.get(name, 0.0), _rel(a, b))
     print("max relative difference fast vs CasADi kernels:", worst)
@@ -207,7 +211,8 @@ def test_batched_step_equals_single_step(model, built):
 
 def test_header_layout_hash_and_trim_file(model, built, tmp_path):
     h = built.header.read_text()
-    assert f'#define CASICE_MODEL_HASH "{built.key}"' in h
+    assert f'#define CASICE_MODEL_HASH "{built.model_hash}"' in h
+    assert f'#define CASICE_BUILD_KEY "{built.key}"' in h
     for name in (*model.state_names, "t_ice_min", *model.input_names, *model.param_names):
         assert f'"{name}"' in h
     assert "#define CASICE_XS_h 11 /* [m] */" in h
@@ -216,9 +221,10 @@ def test_header_layout_hash_and_trim_file(model, built, tmp_path):
     cm = cg.CompiledModel(built)
     assert cm.hash == built.key
     xs = np.r_[model.x(alpha=0.05), 1.5]
-    path = cg.write_trim_point(tmp_path / "t.txt", xs, model.u(thr=0.4), model.p(), key=built.key)
+    path = cg.write_trim_point(tmp_path / "t.txt", xs, model.u(thr=0.4), model.p(),
+                               key=built.model_hash)
     back = cg.read_trim_point(path)
-    assert back["model_hash"] == built.key
+    assert back["model_hash"] == built.model_hash
     np.testing.assert_array_equal(back["xs"], xs)
 
 
@@ -291,7 +297,7 @@ def test_c_example_builds_and_runs(built, tmp_path):
 
     m = bm()
     tr = do_trim(m, 4450, 125, 0)
-    cg.write_trim_point(trim, np.r_[tr.x, 0.0], tr.u, tr.p, key=built.key)
+    cg.write_trim_point(trim, np.r_[tr.x, 0.0], tr.u, tr.p, key=built.model_hash)
     shutil.copy(trim, built.out_dir / "trim_point.txt")
     r = subprocess.run(["make", "-C", str(ex), f"GEN={built.out_dir}", f"BUILD={tmp_path}"],
                        capture_output=True, text=True)
@@ -305,7 +311,7 @@ def test_c_example_builds_and_runs(built, tmp_path):
                        text=True, timeout=60)  # paced: half a second of wall clock
     assert r.returncode == 0 and "25 frames" in r.stdout
     bad = tmp_path / "bad.txt"
-    bad.write_text(trim.read_text().replace(built.key, "f" * 64))
+    bad.write_text(trim.read_text().replace(built.model_hash, "f" * 64))
     r = subprocess.run([str(prog), str(bad)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "rerun casice codegen" in r.stderr
 

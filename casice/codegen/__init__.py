@@ -17,22 +17,25 @@ from .build import (
     TABLES_BASENAME,
     CodegenResult,
     build_cached,
+    build_key,
     cache_state,
     default_cache_dir,
     find_compiler,
     generate,
     model_hash,
 )
-from .csource import CODEGEN_FORMAT
+from .csource import CODEGEN_FORMAT, DEFAULT_PREFIX, ScenarioLayout
 from .functions import SIM_STATE_UNITS, codegen_functions
 from .kernels import TablePatch, fit_table_patch
-from .loader import CompiledModel, load_external
+from .loader import ERROR_CODES, CompiledModel, load_external
 from .options import CodegenError, CodegenOptions, StaleCacheWarning
 from .trimfile import read_trim_point, write_trim_point
 
 __all__ = [
     "API_BASENAME",
     "CODEGEN_FORMAT",
+    "DEFAULT_PREFIX",
+    "ERROR_CODES",
     "GEN_BASENAME",
     "SIM_STATE_UNITS",
     "TABLES_BASENAME",
@@ -41,9 +44,11 @@ __all__ = [
     "CodegenOptions",
     "CodegenResult",
     "CompiledModel",
+    "ScenarioLayout",
     "StaleCacheWarning",
     "TablePatch",
     "build_cached",
+    "build_key",
     "cache_state",
     "codegen_functions",
     "default_cache_dir",

@@ -23,7 +23,15 @@ import casadi as ca
 
 from ..fileio import atomic_write_text
 from ..symbolic_model import Model
-from .csource import CODEGEN_FORMAT, HASH_TAG, api_source, header_source
+from .csource import (
+    CODEGEN_FORMAT,
+    KEY_TAG,
+    ScenarioLayout,
+    api_source,
+    apply_prefix,
+    cmake_source,
+    header_source,
+)
 from .functions import codegen_functions
 from .kernels import fit_table_patch, model_tables, render_tables, substitute_tables
 from .options import CodegenError, CodegenOptions, StaleCacheWarning
@@ -36,6 +44,7 @@ __all__ = [
     "TABLES_BASENAME",
     "CodegenResult",
     "build_cached",
+    "build_key",
     "cache_state",
     "default_cache_dir",
     "find_compiler",
@@ -70,7 +79,9 @@ class CodegenResult:
     header : pathlib.Path
         ``casice_model.h``: layout, names, units, hash and the plain-C API.
     key : str
-        SHA-256 of the model Functions and the options (the cache key, also in the library).
+        The build key: SHA-256 of the model hash and how it was built (options, compiler,
+        flags, prefix, templates, casice/CasADi versions); the cache key, also in the library
+        (``casice_build_key()``).
     status : str
         ``"cached"`` (reused), ``"built"`` (new) or ``"rebuilt: <reason>"`` (stale cache).
     functions : tuple of str
@@ -90,6 +101,12 @@ class CodegenResult:
         Whether ``casice_step_batch`` was compiled with OpenMP.
     options : CodegenOptions
         The options of the build.
+    model_hash : str
+        SHA-256 of what was built: the model's description and its generated Functions
+        (``CASICE_MODEL_HASH``, ``casice_model_hash()``); the same for ``-O2`` and ``-O3``
+        builds, so a start point written for one is accepted by the other.
+    prefix : str
+        Symbol prefix of the C (``casice_``).
     """
 
     out_dir: Path
@@ -107,6 +124,15 @@ class CodegenResult:
     tables: tuple[str, ...] = field(default_factory=tuple)
     openmp: bool = False
     options: CodegenOptions = field(default_factory=CodegenOptions)
+    model_hash: str = ""
+    prefix: str = "casice_"
+
+    def symbol(self, name: str) -> str:
+        """The C symbol of a generated name under this build's prefix (``casice_step`` ->
+        ``iced_step``)."""
+        if name.startswith("casice_"):
+            return self.prefix + name[len("casice_"):]
+        return name
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""
@@ -117,6 +143,7 @@ class CodegenResult:
             "dt_s": self.dt, "generate_s": self.generate_s, "compile_s": self.compile_s,
             "compiler": self.compiler, "flags": list(self.flags), "tables": list(self.tables),
             "openmp": self.openmp, "options": self.options.to_dict(),
+            "model_hash": self.model_hash, "prefix": self.prefix,
         }
 
 
@@ -167,17 +194,34 @@ def openmp_supported(cc_path: str) -> bool:
 
 # -- hashing and cache ------------------------------------------------------------------------
 
-def model_hash(funcs: Sequence[ca.Function], options: dict[str, Any]) -> str:
-    """SHA-256 over the serialized Functions, the options and the C templates (the cache key)."""
+def model_hash(funcs: Sequence[ca.Function], describe: str = "", *,
+               casadi_source: str | None = None) -> str:
+    """SHA-256 of what is built: the model description and CasADi's C of the Functions.
+
+    Independent of how the C is compiled (optimisation, compiler, prefix, table kernels), so a
+    start point written for one build is accepted by another build of the same model. The C
+    text is hashed rather than ``Function.serialize()``, which also carries the derivative
+    Functions CasADi caches on the stall tables once a trim or a Jacobian has used them.
+    """
+    if casadi_source is None:
+        with tempfile.TemporaryDirectory(prefix="casice-hash-") as tmp:
+            casadi_source = _casadi_source(funcs, Path(tmp))
+    h = hashlib.sha256()
+    h.update(describe.encode())
+    h.update(b"\0")
+    h.update(casadi_source.encode())
+    return h.hexdigest()
+
+
+def build_key(model_hash_: str, options: dict[str, Any]) -> str:
+    """SHA-256 of a model hash and how it is built: options, compiler, flags, templates,
+    casice/CasADi versions (the cache key)."""
     from .. import __version__
 
     h = hashlib.sha256()
     h.update(json.dumps({"format": CODEGEN_FORMAT, "casice": __version__,
-                         "casadi": ca.__version__, "templates": templates_digest(), **options},
-                        sort_keys=True).encode())
-    for f in funcs:
-        h.update(f.name().encode())
-        h.update(f.serialize().encode())
+                         "casadi": ca.__version__, "templates": templates_digest(),
+                         "model_hash": model_hash_, **options}, sort_keys=True).encode())
     return h.hexdigest()
 
 
@@ -194,7 +238,7 @@ def _sha_file(path: Path) -> str:
 
 
 def _embedded_key(lib: Path) -> str | None:
-    m = re.search(re.escape(HASH_TAG.encode()) + rb"([0-9a-f]{64})", lib.read_bytes())
+    m = re.search(re.escape(KEY_TAG.encode()) + rb"([0-9a-f]{64})", lib.read_bytes())
     return m.group(1).decode() if m else None
 
 
@@ -251,7 +295,7 @@ def _casadi_source(funcs: Sequence[ca.Function], tmpd: Path) -> str:
 def generate(model: Model, out_dir: str | Path, *, options: CodegenOptions | None = None,
              dt: float | None = None, extra: Sequence[ca.Function] = (), cc: str | None = None,
              opt_level: str | None = None, fast_bspline: bool | None = None,
-             force: bool = False) -> CodegenResult:
+             force: bool = False, scenario: ScenarioLayout | None = None) -> CodegenResult:
     """Generate C for ``model`` into ``out_dir`` and compile it to a shared library, with caching.
 
     If ``out_dir`` already holds a build with the same key (model Functions, options, compiler,
@@ -273,6 +317,9 @@ def generate(model: Model, out_dir: str | Path, *, options: CodegenOptions | Non
         More Functions to generate (e.g. ``casice_closed_loop_step``).
     force : bool
         Rebuild even when the cache is valid.
+    scenario : ScenarioLayout, optional
+        Names, start state and parameters of the closed loop in ``extra`` (``casice codegen
+        --scenario``): ``CASICE_Z_*`` index macros, ``casice_closed_loop_z0`` and friends.
 
     Raises
     ------
@@ -288,10 +335,19 @@ def generate(model: Model, out_dir: str | Path, *, options: CodegenOptions | Non
     flags = (opts.opt_level, "-fno-math-errno", "-fPIC", "-shared",
              *(("-fopenmp",) if use_omp else ()), *opts.extra_cflags)
     funcs = codegen_functions(model, dt=opts.dt, extra=extra)
-    key = model_hash(funcs, {"options": {**opts.to_dict(), "cc": cc_path},
-                             "cc_version": cc_version, "flags": list(flags),
-                             "describe": model.describe()})
-    lib_name = f"libcasice_{key[:12]}.so"
+    with tempfile.TemporaryDirectory(prefix="casice-gen-") as tmp:
+        casadi_c = _casadi_source(funcs, Path(tmp))
+        casadi_h = (Path(tmp) / f"{GEN_BASENAME}.h").read_text(encoding="utf-8")
+    mhash = model_hash(funcs, model.describe(), casadi_source=casadi_c)
+    if scenario is not None:
+        mhash = hashlib.sha256((mhash + json.dumps(
+            {"scenario": scenario.name, "z_names": list(scenario.z_names),
+             "z0": [float(v) for v in scenario.z0], "p": [float(v) for v in scenario.p],
+             "c_names": list(scenario.c_names)})).encode()).hexdigest()
+    key = build_key(mhash, {"options": {**opts.to_dict(), "cc": cc_path},
+                            "cc_version": cc_version, "flags": list(flags)})
+    prefix = opts.prefix
+    lib_name = f"lib{prefix}{key[:12]}.so"
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = tempfile.NamedTemporaryFile(dir=out, prefix=".probe-", delete=True)
@@ -304,7 +360,8 @@ def generate(model: Model, out_dir: str | Path, *, options: CodegenOptions | Non
     result: dict[str, Any] = dict(
         out_dir=out, library=out / lib_name, sources=sources, header=out / f"{API_BASENAME}.h",
         key=key, functions=tuple(f.name() for f in funcs), dt=opts.dt,
-        compiler=f"{cc_path} ({cc_version})", flags=flags, openmp=use_omp, options=opts)
+        compiler=f"{cc_path} ({cc_version})", flags=flags, openmp=use_omp, options=opts,
+        model_hash=mhash, prefix=prefix)
     if usable and not force:
         man = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
         return CodegenResult(status="cached", generate_s=0.0, compile_s=0.0,
@@ -319,7 +376,7 @@ def generate(model: Model, out_dir: str | Path, *, options: CodegenOptions | Non
     with tempfile.TemporaryDirectory(dir=out, prefix=".build-") as tmp:
         tmpd = Path(tmp)
         t0 = time.perf_counter()
-        gen_c = _casadi_source(funcs, tmpd)
+        gen_c = casadi_c
         patches = [fit_table_patch(t) for t in model_tables(model, funcs)] \
             if opts.fast_bspline else []
         gen_c, replaced = substitute_tables(gen_c, patches)
@@ -327,13 +384,19 @@ def generate(model: Model, out_dir: str | Path, *, options: CodegenOptions | Non
         texts = {f"{GEN_BASENAME}.c": gen_c,
                  f"{TABLES_BASENAME}.c": tab_c, f"{TABLES_BASENAME}.h": tab_h,
                  f"{API_BASENAME}.h": header_source(model, funcs, key, opts.dt,
-                                                    opts.batch_chunk),
-                 f"{API_BASENAME}.c": api_source(model, funcs, key)}
+                                                    opts.batch_chunk, model_hash=mhash,
+                                                    scenario=scenario),
+                 f"{API_BASENAME}.c": api_source(model, funcs, key, model_hash=mhash,
+                                                 scenario=scenario),
+                 "CMakeLists.txt": cmake_source(prefix)}
+        (tmpd / f"{GEN_BASENAME}.h").write_text(apply_prefix(casadi_h, prefix),
+                                                encoding="utf-8")
+        texts = {n: apply_prefix(t, prefix) for n, t in texts.items()}
         for name, text in texts.items():
             (tmpd / name).write_text(text, encoding="utf-8")
         t_gen = time.perf_counter() - t0
         t0 = time.perf_counter()
-        cmd = [cc_path, *flags, *(s.name for s in sources), "-o", lib_name, "-lm"]
+        cmd = [cc_path, *flags, *(s_.name for s_ in sources), "-o", lib_name, "-lm"]
         try:
             res = subprocess.run(cmd, cwd=tmpd, capture_output=True, text=True, timeout=600)
         except (OSError, subprocess.SubprocessError) as exc:
@@ -361,10 +424,11 @@ def generate(model: Model, out_dir: str | Path, *, options: CodegenOptions | Non
         (out / MANIFEST).unlink(missing_ok=True)  # invalid while files are replaced
         for name in files:
             os.replace(tmpd / name, out / name)
-        for old in out.glob("libcasice_*.so"):
+        for old in out.glob(f"lib{prefix}*.so"):
             if old.name != lib_name:
                 old.unlink(missing_ok=True)
-        manifest = {"key": key, "model": model.describe(), "dt_s": opts.dt,
+        manifest = {"key": key, "model_hash": mhash, "prefix": prefix,
+                    "model": model.describe(), "dt_s": opts.dt,
                     "compiler": f"{cc_path} ({cc_version})", "flags": list(flags),
                     "options": opts.to_dict(), "openmp": use_omp,
                     "functions": [f.name() for f in funcs], "library": lib_name,

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import casadi as ca
 
-from ..simulate import plant_step
+from ..simulate import augmented_dynamics, plant_step
 from ..symbolic_model import STATE_UNITS, Model
 from .options import CodegenError
 
@@ -46,8 +46,9 @@ def codegen_functions(model: Model, dt: float = 0.02,
     ``casice_dynamics(x, u, p) -> xdot`` (the model), ``casice_outputs(x, u, p) -> y``,
     ``casice_step(xs, u, p) -> xs_next`` (one RK4 step of ``dt`` [s] with the ice counter),
     ``casice_sim_outputs(xs, u, p) -> y`` (outputs with the counter as ice time),
-    ``casice_jacobian(x, u, p) -> (A, B)`` (exact, dense); then ``extra`` (e.g. a closed-loop
-    step).
+    ``casice_jacobian(x, u, p) -> (A, B)`` (exact, dense), ``casice_sim_dynamics(xs, u, p) ->
+    xsdot`` (the 13 simulation dynamics with the ice counter's rate, for variable-step
+    integrators); then ``extra`` (e.g. a closed-loop step).
 
     Parameters
     ----------
@@ -68,7 +69,7 @@ def codegen_functions(model: Model, dt: float = 0.02,
         raise CodegenError(f"dt must be a positive number of seconds, got {dt!r}")
     step = plant_step(model, dt=float(dt))
     funcs = (model.f, model.out, step, sim_outputs_function(model), jacobian_function(model),
-             *extra)
+             augmented_dynamics(model), *extra)
     names = [f.name() for f in funcs]
     if len(set(names)) != len(names):
         raise CodegenError(f"duplicate Function names in code generation: {names}")

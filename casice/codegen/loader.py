@@ -11,7 +11,7 @@ import numpy as np
 from .build import CodegenResult
 from .options import CodegenError
 
-__all__ = ["CompiledModel", "load_external"]
+__all__ = ["ERROR_CODES", "CompiledModel", "load_external"]
 
 
 def load_external(result: CodegenResult, name: str = "casice_step") -> ca.Function:
@@ -19,7 +19,13 @@ def load_external(result: CodegenResult, name: str = "casice_step") -> ca.Functi
     if name not in result.functions:
         raise CodegenError(f"{name!r} is not in the library; available: "
                            f"{', '.join(result.functions)}")
-    return ca.external(name, str(result.library))
+    return ca.external(result.symbol(name), str(result.library))
+
+
+#: Return codes of ``casice_step_checked`` / ``casice_trim_level`` (``CASICE_OK`` ...).
+ERROR_CODES: dict[int, str] = {0: "OK", 1: "ERR_NONFINITE", 2: "ERR_U_LIMIT", 3: "ERR_DOMAIN",
+                               4: "ERR_RESULT", 5: "ERR_EVAL", 6: "ERR_NO_CONVERGENCE",
+                               7: "ERR_SINGULAR"}
 
 
 class CompiledModel:
@@ -39,48 +45,68 @@ class CompiledModel:
     Raises
     ------
     CodegenError
-        The library carries another model hash than ``result`` (rebuild it).
+        The library carries another build key than ``result`` (rebuild it).
     """
 
     def __init__(self, result: CodegenResult):
         self.result = result
         self._lib = ctypes.CDLL(str(result.library))
-        self._lib.casice_model_hash.restype = ctypes.c_char_p
-        self._lib.casice_model_describe.restype = ctypes.c_char_p
-        self.hash: str = self._lib.casice_model_hash().decode()
+        sym = self._sym
+        for n in ("model_hash", "build_key", "model_describe", "strerror"):
+            getattr(self._lib, sym(f"casice_{n}")).restype = ctypes.c_char_p
+        getattr(self._lib, sym("casice_strerror")).argtypes = [ctypes.c_int]
+        #: The build key (how it was built; :attr:`CodegenResult.key`).
+        self.hash: str = getattr(self._lib, sym("casice_build_key"))().decode()
         if self.hash != result.key:
-            raise CodegenError(f"{result.library} carries model hash {self.hash[:12]}, "
+            raise CodegenError(f"{result.library} carries build key {self.hash[:12]}, "
                                f"expected {result.key[:12]}: rebuild it")
-        self.describe: str = self._lib.casice_model_describe().decode()
+        #: The model hash (what was built; :attr:`CodegenResult.model_hash`).
+        self.model_hash: str = getattr(self._lib, sym("casice_model_hash"))().decode()
+        self.describe: str = getattr(self._lib, sym("casice_model_describe"))().decode()
+        getattr(self._lib, sym("casice_dt")).restype = ctypes.c_double
+        #: ``casice_abi_version()`` and ``casice_dt()`` [s] of the library.
+        self.abi_version: int = int(getattr(self._lib, sym("casice_abi_version"))())
+        self.dt: float = float(getattr(self._lib, sym("casice_dt"))())
         self._shapes: dict[str, tuple[list[tuple[int, int]], list[tuple[int, int]]]] = {}
         dp = ctypes.POINTER(ctypes.c_double)
         for name in result.functions:
-            ext = ca.external(name, str(result.library))
+            ext = ca.external(sym(name), str(result.library))
             ins = [ext.size_in(i) for i in range(ext.n_in())]
             outs = [ext.size_out(i) for i in range(ext.n_out())]
             self._shapes[name] = (ins, outs)
-            fn = getattr(self._lib, f"{name}_eval")
+            fn = getattr(self._lib, sym(f"{name}_eval"))
             fn.argtypes = [dp] * (len(ins) + len(outs))
             fn.restype = ctypes.c_int
-        self._lib.casice_step_n.argtypes = [ctypes.c_long, dp, dp, dp]
-        self._lib.casice_step_n.restype = ctypes.c_int
-        if "casice_closed_loop_step" in result.functions:
-            self._lib.casice_closed_loop_run.argtypes = [ctypes.c_long, dp, dp, dp]
-            self._lib.casice_closed_loop_run.restype = ctypes.c_int
-        self._lib.casice_step_batch.argtypes = [ctypes.c_long, ctypes.c_long, dp, dp, dp,
-                                                ctypes.c_int]
-        self._lib.casice_step_batch.restype = ctypes.c_int
-        self._lib.casice_batch_max_threads.restype = ctypes.c_int
+        ip = ctypes.POINTER(ctypes.c_int)
+        self._c = {}
+        for name, args in (("step_n", [ctypes.c_long, dp, dp, dp]),
+                           ("closed_loop_run", [ctypes.c_long, dp, dp, dp]),
+                           ("step_batch", [ctypes.c_long, ctypes.c_long, dp, dp, dp,
+                                           ctypes.c_int]),
+                           ("batch_max_threads", []),
+                           ("step_checked", [dp, dp, dp, dp, ip]),
+                           ("check", [dp, dp, dp, ip]),
+                           ("trim_level", [ctypes.c_double, ctypes.c_double, dp, dp, dp,
+                                           ctypes.c_double, ctypes.c_int, dp])):
+            if name == "closed_loop_run" and "casice_closed_loop_step" not in result.functions:
+                continue
+            fn = getattr(self._lib, sym(f"casice_{name}"))
+            fn.argtypes = args
+            fn.restype = ctypes.c_int
+            self._c[name] = fn
         #: Threads ``step_batch`` can use (1 without OpenMP).
-        self.max_threads: int = int(self._lib.casice_batch_max_threads())
+        self.max_threads: int = int(self._c["batch_max_threads"]())
         self._tables: dict[str, Any] = {}
         for label in result.tables:
             if label.startswith("fwd1_"):
                 continue
-            fn = getattr(self._lib, f"casice_table_{label}_grad")
+            fn = getattr(self._lib, sym(f"casice_table_{label}_grad"))
             fn.argtypes = [ctypes.c_double, ctypes.c_double, dp]
             fn.restype = ctypes.c_double
             self._tables[label] = fn
+
+    def _sym(self, name: str) -> str:
+        return self.result.symbol(name)
 
     @staticmethod
     def _ptr(a: np.ndarray) -> Any:
@@ -100,7 +126,7 @@ class CompiledModel:
                 raise CodegenError(f"{name}: input of size {a.size}, expected {r * c}")
             args.append(np.ascontiguousarray(a.reshape(r, c).ravel(order="F")))
         res = [np.zeros(r * c) for r, c in outs]
-        rc = getattr(self._lib, f"{name}_eval")(*[self._ptr(a) for a in (*args, *res)])
+        rc = getattr(self._lib, self._sym(f"{name}_eval"))(*[self._ptr(a) for a in (*args, *res)])
         if rc != 0:
             raise CodegenError(f"{name} returned error code {rc}")
         return tuple(a.reshape((c, r)).T if c > 1 else a for a, (r, c) in zip(res, outs,
@@ -130,7 +156,7 @@ class CompiledModel:
         pp = np.ascontiguousarray(np.asarray(p, dtype=float).ravel())
         if z.size != 13 or uu.size != 7 or pp.size != 5:
             raise CodegenError("step_n needs xs[13], u[7], p[5]")
-        if self._lib.casice_step_n(int(n), self._ptr(z), self._ptr(uu), self._ptr(pp)):
+        if self._c["step_n"](int(n), self._ptr(z), self._ptr(uu), self._ptr(pp)):
             raise CodegenError("casice_step failed")
         return z
 
@@ -160,8 +186,8 @@ class CompiledModel:
             raise CodegenError(f"step_batch: n_steps must be >= 0, got {n_steps}")
         if not xs.flags.writeable:
             raise CodegenError("step_batch: xs must be writeable (updated in place)")
-        failed = self._lib.casice_step_batch(int(n), int(n_steps), self._ptr(xs), self._ptr(u),
-                                             self._ptr(p), int(threads))
+        failed = self._c["step_batch"](int(n), int(n_steps), self._ptr(xs), self._ptr(u),
+                                       self._ptr(p), int(threads))
         if failed:
             raise CodegenError(f"casice_step failed for {failed} of {n} aircraft")
 
@@ -188,9 +214,48 @@ class CompiledModel:
             raise CodegenError(f"z0 has size {z0.size}, expected {nz}")
         zt = np.zeros((n + 1) * nz)
         ut = np.zeros(max(n, 1) * nu)
-        if self._lib.casice_closed_loop_run(int(n), self._ptr(z0), self._ptr(zt),
-                                            self._ptr(ut)):
+        if self._c["closed_loop_run"](int(n), self._ptr(z0), self._ptr(zt), self._ptr(ut)):
             raise CodegenError("casice_closed_loop_step failed")
         return zt.reshape(n + 1, nz), ut[: n * nu].reshape(n, nu)
 
 
+
+    def strerror(self, code: int) -> str:
+        """``casice_strerror(code)``: one line describing a return code."""
+        return getattr(self._lib, self._sym("casice_strerror"))(int(code)).decode()
+
+    def step_checked(self, xs: Any, u: Any, p: Any) -> tuple[int, np.ndarray, int]:
+        """``casice_step_checked``: ``(code, xs_next, index)``; code 0 is ``CASICE_OK``
+        (:data:`ERROR_CODES`), ``index`` the offending entry (0-12 xs, 100-106 u, 200-204 p,
+        -1 none); on an error ``xs_next`` is the input state."""
+        xs_ = np.ascontiguousarray(np.asarray(xs, dtype=float).ravel())
+        uu = np.ascontiguousarray(np.asarray(u, dtype=float).ravel())
+        pp = np.ascontiguousarray(np.asarray(p, dtype=float).ravel())
+        if xs_.size != 13 or uu.size != 7 or pp.size != 5:
+            raise CodegenError("step_checked needs xs[13], u[7], p[5]")
+        out = xs_.copy()
+        idx = ctypes.c_int(-1)
+        code = self._c["step_checked"](self._ptr(xs_), self._ptr(uu), self._ptr(pp),
+                                       self._ptr(out), ctypes.byref(idx))
+        return int(code), out, int(idx.value)
+
+    def trim_level(self, h_m: float, V_m_s: float, p: Any, *, tol: float = 1e-12,
+                   max_iter: int = 50, x0: Any = None, u0: Any = None
+                   ) -> tuple[int, np.ndarray, np.ndarray, float]:
+        """``casice_trim_level``: the C Newton level trim, ``(code, x[12], u[7], residual)``.
+
+        ``p[0]`` is the ice time [min]; ``x0``/``u0`` a start (default: the built-in guess).
+        """
+        pp = np.ascontiguousarray(np.asarray(p, dtype=float).ravel())
+        if pp.size != 5:
+            raise CodegenError("trim_level needs p[5]")
+        x = np.zeros(12) if x0 is None else np.array(x0, dtype=float).ravel().copy()
+        u = np.zeros(7) if u0 is None else np.array(u0, dtype=float).ravel().copy()
+        res = np.zeros(1)
+        code = self._c["trim_level"](float(h_m), float(V_m_s), self._ptr(pp), self._ptr(x),
+                                     self._ptr(u), float(tol), int(max_iter), self._ptr(res))
+        return int(code), x, u, float(res[0])
+
+    def sim_dynamics(self, xs: Any, u: Any, p: Any) -> np.ndarray:
+        """``xsdot[13]``: the simulation dynamics with the ice counter's rate."""
+        return self.call("casice_sim_dynamics", xs, u, p)[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -10,6 +11,7 @@ __all__ = ["OPT_LEVELS", "CodegenError", "CodegenOptions", "StaleCacheWarning"]
 
 #: Accepted optimisation flags.
 OPT_LEVELS: tuple[str, ...] = ("-O0", "-O1", "-O2", "-O3", "-Os")
+_PREFIX_RE = re.compile(r"[A-Za-z][A-Za-z0-9]*_")
 
 
 class CodegenError(RuntimeError):
@@ -44,6 +46,11 @@ class CodegenOptions:
     extra_cflags : tuple of str
         More compiler flags (part of the cache key). Flags that change floating-point results
         (``-ffast-math``, ``-ffp-contract=fast`` with FMA) break the agreement with CasADi.
+    prefix : str
+        Prefix of every C symbol and macro (default ``casice_``: ``casice_step_eval``,
+        ``CASICE_NX``). Another prefix (``iced_``: ``iced_step_eval``, ``ICED_NX``) lets two
+        builds link into one program. Letters and digits, starting with a letter, ending
+        in ``_``.
     """
 
     dt: float = 0.02
@@ -53,6 +60,7 @@ class CodegenOptions:
     openmp: bool = True
     batch_chunk: int = 8
     extra_cflags: tuple[str, ...] = ()
+    prefix: str = "casice_"
 
     def __post_init__(self) -> None:
         dt = self.dt
@@ -66,6 +74,9 @@ class CodegenOptions:
                 or not 1 <= self.batch_chunk <= 4096:
             raise CodegenError(f"batch_chunk must be an integer in 1-4096, got "
                                f"{self.batch_chunk!r}")
+        if not isinstance(self.prefix, str) or not _PREFIX_RE.fullmatch(self.prefix):
+            raise CodegenError(f"prefix must be letters and digits starting with a letter and "
+                               f"ending in one '_' (e.g. iced_), got {self.prefix!r}")
         object.__setattr__(self, "dt", float(dt))
         object.__setattr__(self, "extra_cflags", tuple(str(f) for f in self.extra_cflags))
 

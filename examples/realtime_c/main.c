@@ -1,9 +1,11 @@
 /* realtime_demo: the casice generated C in a plain C program, the way a simulator calls it.
  *
  * Reads a start point written by `casice codegen` (trim_point.txt), checks that it belongs to
- * the same model (hash), then steps casice_step at 50 Hz against the wall clock
- * (clock_nanosleep on an absolute schedule), applying a scripted elevator doublet, printing the
- * state once a second and the frame timing at the end. No Python at run time.
+ * the same model (the model hash: any build of that model, -O2 or -O3, accepts it), then
+ * steps casice_step_checked at 50 Hz against the wall clock (clock_nanosleep on an absolute
+ * schedule), applying the elevator doublet of the shipped scenario elevator_doublet (so
+ * `casice simulate elevator_doublet` reproduces the run), printing the state once a second
+ * and the frame timing at the end. No Python at run time.
  *
  *   realtime_demo TRIM_FILE [--seconds S] [--fast] [--bench N]
  */
@@ -15,6 +17,9 @@
 #include <time.h>
 
 #include "casice_model.h"
+
+/* 2 deg in radians, as the scenario's amplitude_deg = -2.0 is converted at load */
+#define DOUBLET_RAD 0.03490658503988659
 
 static int index_of(const char *const *names, int n, const char *name) {
   int i;
@@ -113,13 +118,20 @@ int main(int argc, char **argv) {
     }
     start = now_s();
     late[k] = fast ? 0.0 : start - (t0 + t);
-    /* the "pilot": a 2-degree elevator doublet at t = 1 s */
+    /* the "pilot": scenario elevator_doublet, 2 deg nose up (trailing edge up: de < 0) for
+     * 1 s from t = 1 s, then 2 deg nose down for 1 s; inputs held over each step */
     for (i = 0; i < CASICE_NU; ++i) u[i] = u0[i];
-    if (t >= 1.0 && t < 2.0) { u[CASICE_U_de_L] -= 0.035; u[CASICE_U_de_R] -= 0.035; }
-    if (t >= 2.0 && t < 3.0) { u[CASICE_U_de_L] += 0.035; u[CASICE_U_de_R] += 0.035; }
-    if (casice_step_eval(xs, u, p, xn)) { fprintf(stderr, "step failed\n"); return 1; }
+    if (t >= 1.0 && t < 2.0) { u[CASICE_U_de_L] -= DOUBLET_RAD; u[CASICE_U_de_R] -= DOUBLET_RAD; }
+    if (t >= 2.0 && t < 3.0) { u[CASICE_U_de_L] += DOUBLET_RAD; u[CASICE_U_de_R] += DOUBLET_RAD; }
+    {
+      int where = -1, rc = casice_step_checked(xs, u, p, xn, &where);
+      if (rc != CASICE_OK) {
+        fprintf(stderr, "realtime_demo: step at t = %.2f s failed: %s (entry %d)\n", t,
+                casice_strerror(rc), where);
+        return 1;
+      }
+    }
     for (i = 0; i < CASICE_NXS; ++i) xs[i] = xn[i];
-    if (!isfinite(xs[CASICE_XS_V])) { fprintf(stderr, "non-finite state\n"); return 1; }
     if ((k + 1) % 50 == 0) {
       casice_sim_outputs_eval(xs, u, p, y);
       printf("t %6.2f s  V %7.2f m/s  alpha %6.3f deg  h %8.1f m  n_z %6.3f g  "
