@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from typing import Any, NamedTuple
 
@@ -14,6 +15,7 @@ __all__ = [
     "GAMMA_AIR",
     "H_MAX_M",
     "Atmosphere",
+    "calibrated_airspeed",
     "isa",
     "isa_function",
     "check_altitude",
@@ -235,3 +237,31 @@ def altitude_for_density(rho_kg_m3: float | np.ndarray) -> float | np.ndarray:
 def _density_at_top() -> float:
     """Density at the top of the model range, `H_MAX_M` [kg/m^3]."""
     return float(isa(H_MAX_M).rho_kg_m3)
+
+
+def calibrated_airspeed(V_m_s: Any, h_m: Any) -> Any:
+    """Calibrated airspeed [m/s] of a true airspeed at a geometric altitude (subsonic).
+
+    The airspeed indicator's relation: the impact pressure of isentropic compressible flow at
+    the altitude, ``q_c = p ((1 + (gamma - 1)/2 M^2)^(gamma/(gamma - 1)) - 1)`` with the Mach
+    number ``M = V / a``, read as the speed that gives the same ``q_c`` at sea level,
+    ``CAS = a0 sqrt(2/(gamma - 1) ((q_c/p0 + 1)^((gamma - 1)/gamma) - 1))`` (p, a from
+    :func:`isa`; p0, a0 at sea level). Valid for M < 1 (the subsonic branch; casice's aircraft
+    fly below Mach 0.8). Equal to V at sea level.
+
+    Parameters
+    ----------
+    V_m_s : float, numpy.ndarray or casadi expression
+        True airspeed [m/s], >= 0.
+    h_m : float, numpy.ndarray or casadi expression
+        Geometric altitude [m].
+    """
+    atm = isa(h_m)
+    k = GAMMA_AIR
+    a0 = math.sqrt(k * R_AIR * _T0_K)
+    mach = V_m_s / atm.a_m_s
+    qc = atm.p_Pa * ((1.0 + 0.5 * (k - 1.0) * mach ** 2) ** (k / (k - 1.0)) - 1.0)
+    inner = (qc / _P0_PA + 1.0) ** ((k - 1.0) / k) - 1.0
+    if isinstance(inner, _Symbolic):
+        return a0 * ca.sqrt(2.0 / (k - 1.0) * inner)
+    return a0 * np.sqrt(2.0 / (k - 1.0) * inner)

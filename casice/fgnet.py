@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from .atmosphere import H_MAX_M, calibrated_airspeed
+
 __all__ = [
     "CTRLS_PORT",
     "CTRLS_SIZE",
@@ -37,7 +39,7 @@ __all__ = [
 #: net_fdm protocol version and packet size [bytes] (FlightGear src/Network/net_fdm.hxx).
 FDM_VERSION = 24
 FDM_SIZE = 408
-#: Default UDP port of ``--native-fdm=socket,in,60,,5550,udp``.
+#: Default UDP port of ``--native-fdm=socket,in,50,,5550,udp``.
 FDM_PORT = 5550
 
 _FT = 0.3048  # [m/ft]
@@ -106,13 +108,18 @@ class FgPose:
     u_body, v_body, w_body : float
         Body-axis velocity [m/s].
     vcas_kt : float
-        Calibrated airspeed [kt] (true airspeed times sqrt(sigma) as an estimate).
+        Calibrated airspeed [kt], from the true airspeed and the model's 1976 atmosphere
+        (:func:`casice.atmosphere.calibrated_airspeed`).
     n_z : float
-        Load factor [g] (pilot z acceleration = -n_z g).
+        Load factor [g] (the pilot z acceleration is -n_z g when ``accel_pilot`` is not given).
     stall_warning : float
         0 .. 1.
     elevator, aileron, rudder : float
         Normalised surface positions -1 .. 1.
+    accel_pilot : tuple of float or None
+        Specific force at the pilot station in body axes [m/s^2] (x forward, y right, z down;
+        what an accelerometer there measures; ``casice_pilot_accel``): net_fdm's
+        ``A_X/A_Y/A_Z_pilot``. None: A_X = A_Y = 0 and A_Z = -n_z g.
     """
 
     lat_rad: float
@@ -138,13 +145,14 @@ class FgPose:
     elevator: float = 0.0
     aileron: float = 0.0
     rudder: float = 0.0
+    accel_pilot: tuple[float, float, float] | None = None
 
 
 def pose_from_state(xs: Any, u: Any = None, *, lat0_deg: float = 51.9569,
                     lon0_deg: float = 4.4375, n_z: float = 1.0,
-                    stall_margin_rad: float | None = None, sigma: float | None = None,
-                    surface_limit_rad: float = math.radians(20.0), wind_ned: Any = None
-                    ) -> FgPose:
+                    stall_margin_rad: float | None = None,
+                    surface_limit_rad: float = math.radians(20.0), wind_ned: Any = None,
+                    accel_pilot: Any = None) -> FgPose:
     """Map a casice state to a FlightGear pose (flat earth around ``lat0``, ``lon0``).
 
     Parameters
@@ -159,13 +167,17 @@ def pose_from_state(xs: Any, u: Any = None, *, lat0_deg: float = 51.9569,
         Load factor [g].
     stall_margin_rad : float, optional
         Stall margin [rad]; the warning ramps from 0 at 2 deg margin to 1 at 0.
-    sigma : float, optional
-        Density ratio for the calibrated airspeed estimate (default: true airspeed).
     surface_limit_rad : float
         Deflection shown as full scale [rad].
     wind_ned : array_like, optional
         Steady wind [m/s] (NED): the earth-axis velocity is the air-relative one plus it (the
         position ``x_N, y_E`` already includes the drift).
+    accel_pilot : array_like, optional
+        Specific force at the pilot station, body axes [m/s^2] (``casice_pilot_accel``).
+
+    The calibrated airspeed is computed from ``V`` and ``h`` with the model's 1976 atmosphere
+    (:func:`casice.atmosphere.calibrated_airspeed`); with a wind the air-relative ``V`` is
+    still the one the airspeed indicator sees.
     """
     s = np.asarray(xs, dtype=float).ravel()
     if s.size < 12 or not np.all(np.isfinite(s[:12])):
@@ -192,7 +204,10 @@ def pose_from_state(xs: Any, u: Any = None, *, lat0_deg: float = 51.9569,
     warn = 0.0
     if stall_margin_rad is not None:
         warn = min(max(1.0 - stall_margin_rad / math.radians(2.0), 0.0), 1.0)
-    vcas = V * math.sqrt(sigma) if sigma is not None else V
+    vcas = float(calibrated_airspeed(V, min(max(h, 0.0), H_MAX_M)))
+    acc = None
+    if accel_pilot is not None:
+        acc = tuple(float(v) for v in np.asarray(accel_pilot, dtype=float).ravel()[:3])
     el = ail = rud = 0.0
     if u is not None:
         uu = np.asarray(u, dtype=float).ravel()
@@ -203,7 +218,7 @@ def pose_from_state(xs: Any, u: Any = None, *, lat0_deg: float = 51.9569,
         return min(max(v, -1.0), 1.0)
 
     return FgPose(lat, lon, h, phi, th, psi, al, be, phid, thd, psid, vn, ve, vd, ub, vb, wb,
-                  vcas / _KT, n_z, warn, clip(el), clip(ail), clip(rud))
+                  vcas / _KT, n_z, warn, clip(el), clip(ail), clip(rud), acc)
 
 
 def _values(pose: FgPose, cur_time: int) -> dict[str, Any]:
@@ -219,7 +234,10 @@ def _values(pose: FgPose, cur_time: int) -> dict[str, Any]:
         "v_down_ft_per_s": pose.v_down / _FT,
         "v_body_u": pose.u_body / _FT, "v_body_v": pose.v_body / _FT,
         "v_body_w": pose.w_body / _FT,
-        "A_Z_pilot_ft_per_s_per_s": -pose.n_z * g / _FT,
+        "A_X_pilot_ft_per_s_per_s": pose.accel_pilot[0] / _FT if pose.accel_pilot else 0.0,
+        "A_Y_pilot_ft_per_s_per_s": pose.accel_pilot[1] / _FT if pose.accel_pilot else 0.0,
+        "A_Z_pilot_ft_per_s_per_s": (pose.accel_pilot[2] if pose.accel_pilot
+                                     else -pose.n_z * g) / _FT,
         "stall_warning": pose.stall_warning, "num_engines": 2, "eng_state": [2, 2, 0, 0],
         "num_tanks": 1, "fuel_quantity": [1000.0, 0.0, 0.0, 0.0], "num_wheels": 3,
         "gear_pos": [0.0, 0.0, 0.0], "cur_time_s": cur_time, "visibility_m": 20000.0,
@@ -308,18 +326,29 @@ def decode_fdm(data: bytes) -> dict[str, Any]:
 class FgFdmSender:
     """Send net_fdm v24 packets over UDP (default 127.0.0.1:5550), non-blocking.
 
-    FlightGear side: ``fgfs --fdm=null --native-fdm=socket,in,60,,5550,udp``.
+    FlightGear side: ``fgfs --fdm=null --native-fdm=socket,in,50,,5550,udp`` (50 Hz: casice
+    sends one packet per 0.02 s frame).
     A send that the OS refuses (no listener, full buffer) is counted in ``errors``, never
     raised, so the paced loop is not disturbed.
+
+    ``pilot_station_m`` is the pilot's position from the centre of gravity in body axes [m]
+    (x forward, y right, z down) where the real-time loop evaluates ``A_X/A_Y/A_Z_pilot``
+    (``casice_pilot_accel``); the default (0, 0, 0) is the centre of gravity, as the shipped
+    aircraft files give no pilot station.
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = FDM_PORT, *,
-                 backend: str = "auto", lat0_deg: float = 51.9569, lon0_deg: float = 4.4375):
+                 backend: str = "auto", lat0_deg: float = 51.9569, lon0_deg: float = 4.4375,
+                 pilot_station_m: Any = (0.0, 0.0, 0.0)):
         if not (0 < int(port) < 65536):
             raise ValueError(f"UDP port must be 1..65535, got {port}")
         self.address = (host, int(port))
         self.backend = resolve_backend(backend)
         self.lat0_deg, self.lon0_deg = lat0_deg, lon0_deg
+        self.pilot_station_m = np.array(pilot_station_m, dtype=float).ravel()
+        if self.pilot_station_m.shape != (3,) or not np.all(np.isfinite(self.pilot_station_m)):
+            raise ValueError(f"pilot_station_m must be 3 finite numbers [m], got "
+                             f"{pilot_station_m!r}")
         self.sent = 0
         self.errors = 0
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

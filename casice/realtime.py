@@ -283,14 +283,39 @@ def _sender(fg: Any) -> Any:
     return FgFdmSender(host, port)
 
 
-def _send(sender: Any, xs: np.ndarray, u: np.ndarray, y: np.ndarray) -> None:
+class _PilotAccel:
+    """``casice_pilot_accel`` of the library with preallocated buffers: the specific force at
+    the sender's pilot station [m/s^2], body axes (net_fdm's A_X/A_Y/A_Z_pilot)."""
+
+    def __init__(self, lib: Any, sender: Any, p: np.ndarray):
+        dp = ctypes.POINTER(ctypes.c_double)
+        self.fn = lib.casice_pilot_accel_eval
+        self.fn.argtypes = [dp] * 5
+        self.fn.restype = ctypes.c_int
+        self.xs, self.u, self.a = np.zeros(13), np.zeros(7), np.zeros(3)
+        self.p = np.ascontiguousarray(p, dtype=float).copy()
+        self.r = np.ascontiguousarray(getattr(sender, "pilot_station_m", np.zeros(3)),
+                                      dtype=float).copy()
+        self.ptrs = [a.ctypes.data_as(dp) for a in (self.xs, self.u, self.p, self.r, self.a)]
+
+    def __call__(self, xs: np.ndarray, u: np.ndarray) -> np.ndarray | None:
+        self.xs[:] = xs[:13]
+        self.u[:] = u[:7]
+        if self.fn(*self.ptrs):
+            return None
+        return self.a
+
+
+def _send(sender: Any, xs: np.ndarray, u: np.ndarray, y: np.ndarray,
+          accel: _PilotAccel | None = None) -> None:
     from .fgnet import pose_from_state
     from .symbolic_model import OUTPUT_NAMES
 
     sender.send_pose(pose_from_state(
         xs, u, lat0_deg=sender.lat0_deg, lon0_deg=sender.lon0_deg,
         n_z=float(y[OUTPUT_NAMES.index("n_z")]),
-        stall_margin_rad=float(y[OUTPUT_NAMES.index("stall_margin")])))
+        stall_margin_rad=float(y[OUTPUT_NAMES.index("stall_margin")]),
+        accel_pilot=accel(xs, u) if accel is not None else None))
 
 
 def run_scenario_realtime(scenario: Any, *, duration_s: float | None = None,
@@ -338,6 +363,7 @@ def run_scenario_realtime(scenario: Any, *, duration_s: float | None = None,
     p = np.ascontiguousarray(cl.p, dtype=float)
     pp = p.ctypes.data_as(fr.dp)
     sender = _sender(fg)
+    accel = _PilotAccel(cm._lib, sender, p) if sender is not None else None
     kk = ctypes.c_double(0.0)
     pk = ctypes.cast(ctypes.pointer(kk), fr.dp)
     every = max(1, int(round(progress_every_s / cl.dt)))
@@ -366,7 +392,7 @@ def run_scenario_realtime(scenario: Any, *, duration_s: float | None = None,
                 return True
         if sender is not None:
             fr.outputs(fr.pz, fr.pu, pp, fr.py)
-            _send(sender, fr.z, fr.u, fr.y)
+            _send(sender, fr.z, fr.u, fr.y, accel)
         fr.swap()
         state["k"] = k + 1
         if not math.isfinite(fr.z[0] + fr.z[1] + fr.z[11]):
@@ -414,6 +440,7 @@ def run_plant_realtime(model: Any, *, duration_s: float = 20.0, dt: float = 0.02
     pp = p.ctypes.data_as(fr.dp)
     rows = [U[k].ctypes.data_as(fr.dp) for k in range(n)]
     sender = _sender(fg)
+    accel = _PilotAccel(cm._lib, sender, p) if sender is not None else None
     state = {"stop": "completed", "k": 0}
 
     def frame(k: int) -> bool:
@@ -422,7 +449,7 @@ def run_plant_realtime(model: Any, *, duration_s: float = 20.0, dt: float = 0.02
             return True
         if sender is not None:
             fr.outputs(fr.pz, rows[k], pp, fr.py)
-            _send(sender, fr.z, U[k], fr.y)
+            _send(sender, fr.z, U[k], fr.y, accel)
         fr.swap()
         state["k"] = k + 1
         if not math.isfinite(fr.z[0] + fr.z[1] + fr.z[11]):
@@ -647,6 +674,7 @@ def run_piloted_realtime(scenario: Any, *, controls: Any = None, fg: Any = None,
     rows_u = [u_log[i].ctypes.data_as(dp) for i in range(n)]
     rx = _receiver(controls)
     sender = _sender(fg)
+    accel = _PilotAccel(dll, sender, cl.p) if sender is not None else None
     stick = mapping or StickMapping.for_trim(model, cl.u_trim)
     wind = None
     if sc.ext.wind is not None:
@@ -709,7 +737,7 @@ def run_piloted_realtime(scenario: Any, *, controls: Any = None, fg: Any = None,
             return True
         if sender is not None:
             out_fn(rows_z[k], pk, rows_u[k], py)
-            _send_wind(sender, z_log[k], u_log[k], y, wind)
+            _send_wind(sender, z_log[k], u_log[k], y, wind, accel)
         st["k"] = k + 1
         zn = z_log[k + 1]
         if not math.isfinite(zn[0] + zn[1] + zn[11]):
@@ -741,14 +769,17 @@ def run_piloted_realtime(scenario: Any, *, controls: Any = None, fg: Any = None,
                          u_log=u_log[:m].copy())
 
 
-def _send_wind(sender: Any, xs: np.ndarray, u: np.ndarray, y: np.ndarray, wind: Any) -> None:
+def _send_wind(sender: Any, xs: np.ndarray, u: np.ndarray, y: np.ndarray, wind: Any,
+               accel: _PilotAccel | None = None) -> None:
     from .fgnet import pose_from_state
     from .symbolic_model import OUTPUT_NAMES
 
+    # the pilot acceleration is the plant's in still air (the gusts' share is not included)
     sender.send_pose(pose_from_state(
         xs, u, lat0_deg=sender.lat0_deg, lon0_deg=sender.lon0_deg,
         n_z=float(y[OUTPUT_NAMES.index("n_z")]),
-        stall_margin_rad=float(y[OUTPUT_NAMES.index("stall_margin")]), wind_ned=wind))
+        stall_margin_rad=float(y[OUTPUT_NAMES.index("stall_margin")]), wind_ned=wind,
+        accel_pilot=accel(xs, u) if accel is not None else None))
 
 
 def write_pilot_log(path: str | Path, report: PilotedReport, dt: float) -> Path:

@@ -11,7 +11,13 @@ from ..simulate import augmented_dynamics, plant_step
 from ..symbolic_model import STATE_UNITS, Model
 from .options import CodegenError
 
-__all__ = ["SIM_STATE_UNITS", "codegen_functions", "jacobian_function", "sim_outputs_function"]
+__all__ = [
+    "SIM_STATE_UNITS",
+    "codegen_functions",
+    "jacobian_function",
+    "pilot_accel_function",
+    "sim_outputs_function",
+]
 
 #: Units of the simulation state (12 model states and the ice counter).
 SIM_STATE_UNITS: tuple[str, ...] = (*STATE_UNITS, "min")
@@ -24,6 +30,29 @@ def sim_outputs_function(model: Model) -> ca.Function:
     p = ca.SX.sym("p", 5)
     y = model.out(xs[:12], u, ca.vertcat(xs[12], p[1:]))
     return ca.Function("casice_sim_outputs", [xs, u, p], [y], ["xs", "u", "p"], ["y"])
+
+
+def pilot_accel_function(model: Model) -> ca.Function:
+    """``casice_pilot_accel(xs[13], u[7], p[5], r_pilot[3]) -> a_pilot[3]``: the specific force
+    an accelerometer at ``r_pilot`` measures [m/s^2].
+
+    Body axes (x forward, y right, z down); ``r_pilot`` is the station's position from the
+    centre of gravity [m]. Rigid-body kinematics: ``a = f_cg + dw/dt x r + w x (w x r)``, with
+    ``f_cg`` the aerodynamic and thrust force per unit mass (``Model.specific_force``), ``w``
+    the body rates and ``dw/dt`` their derivatives from the model; the ice time is the counter
+    ``xs[12]``. In steady flight ``a`` is minus gravity in body axes (``a_z = -n_z g``).
+    """
+    xs = ca.SX.sym("xs", 13)
+    u = ca.SX.sym("u", 7)
+    p = ca.SX.sym("p", 5)
+    r = ca.SX.sym("r_pilot", 3)
+    x = xs[:12]
+    pe = ca.vertcat(xs[12], p[1:])
+    f = model.specific_force(x, u, pe)
+    w, wdot = x[3:6], model.f(x, u, pe)[3:6]
+    a = f + ca.cross(wdot, r) + ca.cross(w, ca.cross(w, r))
+    return ca.Function("casice_pilot_accel", [xs, u, p, r], [a], ["xs", "u", "p", "r_pilot"],
+                       ["a_pilot"], {"cse": True})
 
 
 def jacobian_function(model: Model) -> ca.Function:
@@ -48,7 +77,8 @@ def codegen_functions(model: Model, dt: float = 0.02,
     ``casice_sim_outputs(xs, u, p) -> y`` (outputs with the counter as ice time),
     ``casice_jacobian(x, u, p) -> (A, B)`` (exact, dense), ``casice_sim_dynamics(xs, u, p) ->
     xsdot`` (the 13 simulation dynamics with the ice counter's rate, for variable-step
-    integrators); then ``extra`` (e.g. a closed-loop step).
+    integrators), ``casice_pilot_accel(xs, u, p, r_pilot) -> a_pilot`` (the specific force at
+    a station); then ``extra`` (e.g. a closed-loop step).
 
     Parameters
     ----------
@@ -69,7 +99,7 @@ def codegen_functions(model: Model, dt: float = 0.02,
         raise CodegenError(f"dt must be a positive number of seconds, got {dt!r}")
     step = plant_step(model, dt=float(dt))
     funcs = (model.f, model.out, step, sim_outputs_function(model), jacobian_function(model),
-             augmented_dynamics(model), *extra)
+             augmented_dynamics(model), pilot_accel_function(model), *extra)
     names = [f.name() for f in funcs]
     if len(set(names)) != len(names):
         raise CodegenError(f"duplicate Function names in code generation: {names}")

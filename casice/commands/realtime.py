@@ -52,7 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fg", nargs="?", const=5550, type=bounded_int("realtime --fg"), default=None,
                    metavar="PORT",
                    help="stream net_fdm v24 over UDP to 127.0.0.1:PORT (default 5550); run "
-                        "FlightGear with --fdm=null --native-fdm=socket,in,60,,5550,udp")
+                        "FlightGear with --fdm=null --native-fdm=socket,in,50,,5550,udp "
+                        "(50 Hz, one "
+                        "packet per 0.02 s frame)")
     p.add_argument("--fg-host", default="127.0.0.1", help="FlightGear host (default 127.0.0.1)")
     p.add_argument("--fg-packing", default="auto", choices=("auto", "struct", "flightgear-python"),
                    help="packet packing (default auto: flightgear-python if installed)")
