@@ -21,8 +21,8 @@ from _common import jsbsim_global5000  # noqa: E402
 
 from casice import build_model
 from casice import codegen as cg
-from casice.simulate import plant_step
-from casice.trim import trim
+from casice.simulation.simulate import plant_step
+from casice.trimming.api import trim
 
 
 def _median_rate(fn, n: int, repeat: int) -> float:

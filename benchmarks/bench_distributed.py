@@ -17,7 +17,7 @@ import numpy as np
 
 
 def _items(n: int, seed: int = 0) -> list[tuple[float, ...]]:
-    from casice.uq import load_uq_config
+    from casice.analysis.uq import load_uq_config
 
     cfg = load_uq_config()
     U = np.random.default_rng(seed).random((n, len(cfg.parameters)))
@@ -38,8 +38,8 @@ def main() -> None:
 
     import dask.distributed as dd
 
-    from casice.distributed import ModelSpec, run_sweep
-    from casice.uq import UQKernel, load_uq_config
+    from casice.analysis.distributed import ModelSpec, run_sweep
+    from casice.analysis.uq import UQKernel, load_uq_config
 
     cfg = load_uq_config()
     kernel = UQKernel(ModelSpec(), cfg.names, cfg.ice_times_min, cfg.sobol_times_min,

@@ -27,8 +27,8 @@ from _common import jsbsim_global5000  # noqa: E402
 from _common import median_time as _median_time  # noqa: E402
 
 import casice
-from casice.linearize import Linearizer
-from casice.trim import trim
+from casice.linear.linearize import Linearizer
+from casice.trimming.api import trim
 
 
 def _rel_err(J: np.ndarray, J_ref: np.ndarray) -> float:

@@ -19,8 +19,8 @@ import time
 import numpy as np
 
 from casice import codegen as cg
-from casice.scenarios import parse_scenario
-from casice.simulate import build_closed_loop, model_for_scenario
+from casice.simulation.scenarios import parse_scenario
+from casice.simulation.simulate import build_closed_loop, model_for_scenario
 
 BASE = {"title": "bench", "duration_s": 60.0, "linearize_every_s": 0.0,
         "initial": {"altitude_m": 4450.0, "speed_m_s": 125.0, "t_ice_min": 2.0},

@@ -2,7 +2,8 @@
 
 Compares, in one run, the same ``casice_closed_loop_step`` Function advanced by
 
-- ``mapaccum`` in 10 s chunks, CasADi virtual machine (the default of ``casice.simulate``);
+- ``mapaccum`` in 10 s chunks, CasADi virtual machine (the default of
+``casice.simulation.simulate``);
 - ``mapaccum`` in 10 s chunks, JIT-compiled (``simulate(..., jit=True)``; needs a C compiler);
 - a per-step Python loop calling the step Function (the baseline).
 
@@ -19,8 +20,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from casice.scenarios import load_scenario
-from casice.simulate import build_closed_loop, model_for_scenario, simulate
+from casice.simulation.scenarios import load_scenario
+from casice.simulation.simulate import build_closed_loop, model_for_scenario, simulate
 
 
 def _chunked(run, cl, n_chunk: int) -> None:

@@ -29,8 +29,8 @@ from _common import jsbsim_global5000, jsbsim_trim, median_time, set_condition  
 from scipy.optimize import least_squares
 
 import casice
-from casice.trim import TrimError, Trimmer, TrimSettings, trim_sweep
-from casice.trim_grid import trim_grid
+from casice.trimming.api import TrimError, Trimmer, TrimSettings, trim_sweep
+from casice.trimming.grid import trim_grid
 
 H, V = 4450.0, 125.0
 

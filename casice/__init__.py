@@ -6,7 +6,7 @@ import sys as _sys
 if _os.path.basename(_sys.argv[0] or "") == "casice":  # pragma: no cover - the console script
     # A Ctrl-C (or SIGTERM) while the command is still importing (CasADi, SciPy: a few seconds)
     # has nothing to keep: end with one line and 130/143 instead of an import traceback. The
-    # command line installs its full handling (casice.interrupt) once it runs.
+    # command line installs its full handling (casice.util.interrupt) once it runs.
     import signal as _signal
 
     def _early_stop(signum: int, _frame: object) -> None:
@@ -17,14 +17,14 @@ if _os.path.basename(_sys.argv[0] or "") == "casice":  # pragma: no cover - the 
     _signal.signal(_signal.SIGINT, _early_stop)
     _signal.signal(_signal.SIGTERM, _early_stop)
 
-from .aircraft import Aircraft, AircraftDataError, available_aircraft, load_aircraft
-from .atmosphere import isa
-from .derivatives import derivative_table
-from .hq import grade, lateral_modes, longitudinal_modes
-from .icing import PRESETS, IcingDataError, available_icing_models, resolve_channels
-from .linearize import linearize
-from .modes_study import modes_vs_ice
-from .symbolic_model import (
+from .analysis.modes_study import modes_vs_ice
+from .hq.grading import grade, lateral_modes, longitudinal_modes
+from .linear.derivatives import derivative_table
+from .linear.linearize import linearize
+from .model.aircraft import Aircraft, AircraftDataError, available_aircraft, load_aircraft
+from .model.atmosphere import isa
+from .model.icing import PRESETS, IcingDataError, available_icing_models, resolve_channels
+from .model.symbolic_model import (
     INPUT_NAMES,
     PARAM_NAMES,
     STATE_NAMES,
@@ -32,7 +32,7 @@ from .symbolic_model import (
     ModelInputError,
     build_model,
 )
-from .trim import (
+from .trimming.api import (
     TrimCondition,
     TrimError,
     Trimmer,
@@ -42,7 +42,7 @@ from .trim import (
     trim_fallback,
     trim_sweep,
 )
-from .trim_grid import TrimGrid, trim_grid
+from .trimming.grid import TrimGrid, trim_grid
 
 __version__ = "0.1.0"
 

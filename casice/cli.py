@@ -166,7 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     files (one line naming the option, the value and the range); 130 interrupted (Ctrl-C,
     SIGINT); 143 terminated (SIGTERM). Finished files are kept on 130/143.
     """
-    from . import interrupt
+    from .util import interrupt
 
     interrupt.install(on_exit=_said_interrupted)
     try:
@@ -209,11 +209,11 @@ def console_main() -> None:
 
 def _main(argv: Sequence[str] | None) -> int:
     global _command
-    from . import interrupt
-    from .aircraft import AircraftDataError
-    from .icing import IcingDataError
-    from .symbolic_model import ModelInputError
-    from .trim import TrimError
+    from .model.aircraft import AircraftDataError
+    from .model.icing import IcingDataError
+    from .model.symbolic_model import ModelInputError
+    from .trimming.api import TrimError
+    from .util import interrupt
 
     ap = _parser()
     try:

@@ -19,15 +19,15 @@ import sys
 from pathlib import Path
 
 from casice import build_model
-from casice.commands.common import atomic_write_text
-from casice.derivatives import derivative_table
-from casice.modes_study import (
+from casice.analysis.modes_study import (
     changes_tables,
     exposure_windows,
     modes_csv,
     modes_vs_ice,
     window_sentence,
 )
+from casice.commands.common import atomic_write_text
+from casice.linear.derivatives import derivative_table
 from casice.plots import save_figure
 from casice.plots.modes import MODE_FIGURES, fig_cap_chart, fig_modal_vs_ice
 

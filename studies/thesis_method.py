@@ -1,6 +1,6 @@
 """The thesis's linearization method beside the exact one: modes vs ice time, side by side.
 
-Runs :func:`casice.small_perturbation.compare_methods` (the exact AD linearization and the
+Runs :func:`casice.linear.small_perturbation.compare_methods` (the exact AD linearization and the
 thesis pipeline's variants: gradient derivatives in the textbook small-perturbation equations)
 at the thesis condition (Citation II, 4450 m, 125 m/s, icing "all" with controls) every
 ``--step-s`` of ice time from 0 to ``--t-max`` min and at the last ice time of the level trim;
@@ -33,17 +33,17 @@ from pathlib import Path
 import numpy as np
 
 from casice import build_model
+from casice.analysis.textbook import nominal_modes
 from casice.commands.common import atomic_write_text
-from casice.plots import save_figure
-from casice.plots.thesis_method import fig_methods_vs_ice
-from casice.small_perturbation import (
+from casice.linear.small_perturbation import (
     DEFAULT_VARIANTS,
     compare_methods,
     term_decomposition,
     trend_attribution,
 )
-from casice.textbook import nominal_modes
-from casice.trim import max_exposure
+from casice.plots import save_figure
+from casice.plots.thesis_method import fig_methods_vs_ice
+from casice.trimming.api import max_exposure
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,8 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gamma-deg", type=float, default=0.0,
                     help="flight-path angle of the trim [deg] (default 0: level)")
     ap.add_argument("--fallback", default=None,
-                    help="fallback trim past the loss of trim (casice.trim.FALLBACKS; 'none' "
-                         "to leave those points ungraded); default the modal study's")
+                    help="fallback trim past the loss of trim (casice.trimming.api.FALLBACKS; "
+                         "'none' to leave those points ungraded); default the modal study's")
     ap.add_argument("--class", dest="aircraft_class", default="II-L")
     ap.add_argument("--category", default="B")
     args = ap.parse_args(argv)

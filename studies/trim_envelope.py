@@ -9,7 +9,7 @@ import argparse
 import time
 
 import casice
-from casice.trim_study import run_trim_study
+from casice.analysis.trim_study import run_trim_study
 
 
 def main() -> None:

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from casice.abnormal import EngineSpec
-from casice.scenarios import ScenarioError, load_scenario, parse_scenario
-from casice.simulate import build_closed_loop, simulate
-from casice.trim import trim
+from casice.simulation.abnormal import EngineSpec
+from casice.simulation.scenarios import ScenarioError, load_scenario, parse_scenario
+from casice.simulation.simulate import build_closed_loop, simulate
+from casice.trimming.api import trim
 
 IC = {"altitude_m": 4450.0, "speed_m_s": 125.0}
 
@@ -178,7 +178,7 @@ def test_the_lag_does_not_move_the_trim(citation):
 def test_engine_failure_settles_on_the_engine_out_trim(citation):
     """The left engine fails at 5 s (clean, 4450 m, 125 m/s); the autopilot holds altitude,
     speed, zero sideslip and the engine-out trim's bank: after 400 s the state and the inputs
-    are casice.trim.trim(..., maneuver="engine-out")'s."""
+    are casice.trimming.api.trim(..., maneuver="engine-out")'s."""
     tr = trim(citation, 4450.0, 125.0, 0.0, "engine-out", failed_engine="left",
               sideslip_deg=0.0)
     d = _sc(400.0, ap=["altitude_hold", "speed_hold", "roll_hold"], ice_counter="frozen",

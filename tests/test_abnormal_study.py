@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from casice.abnormal_study import (
+from casice.analysis.abnormal_study import (
     ABNORMAL_SCENARIOS,
     AbnormalRun,
     AbnormalSection,
@@ -57,7 +57,7 @@ def test_sentences_carry_the_numbers(section):
 
 def test_sentences_are_checkable_against_their_numbers(section):
     """The sentences regenerate from the section's numbers; a changed RMS fails the check."""
-    from casice.abnormal_study import section_numbers
+    from casice.analysis.abnormal_study import section_numbers
     from casice.report import prose
 
     numbers = section_numbers(section)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import casice
-from casice.aircraft import AircraftDataError, load_aircraft
+from casice.model.aircraft import AircraftDataError, load_aircraft
 
 DATA = Path(casice.__file__).parent / "data" / "aircraft"
 

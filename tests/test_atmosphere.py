@@ -1,4 +1,4 @@
-"""Tests of casice.atmosphere against published and independent 1976 standard values."""
+"""Tests of casice.model.atmosphere against published and independent 1976 standard values."""
 
 import math
 
@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from casice.atmosphere import (
+from casice.model.atmosphere import (
     G0_M_S2,
     GAMMA_AIR,
     H_MAX_M,

@@ -1,4 +1,4 @@
-"""Attribution of the icing change of the modes to the channels (casice.attribution)."""
+"""Attribution of the icing change of the modes to the channels (casice.analysis.attribution)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import casice
-from casice.attribution import (
+from casice.analysis.attribution import (
     CHANNELS,
     EIGENVALUE_QUANTITIES,
     MODES,
@@ -20,8 +20,8 @@ from casice.attribution import (
     attribute,
 )
 from casice.cli import main
-from casice.linearize import modal_point
-from casice.trim import trim
+from casice.linear.linearize import modal_point
+from casice.trimming.api import trim
 
 _OSC = ("short_period", "phugoid", "dutch_roll")
 _LON_KEYS = [q.key for q in QUANTITIES if q.mode in ("short_period", "phugoid")]

@@ -42,7 +42,7 @@ def test_ci_runs_the_readme_test_command_verbatim_before_any_extra():
 def test_every_extra_marker_is_registered_and_selected_in_ci():
     from conftest import EXTRAS
 
-    from casice.tomlio import tomllib
+    from casice.io.tomlio import tomllib
 
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
     markers = {m.split(":")[0] for m in cfg["tool"]["pytest"]["ini_options"]["markers"]}

@@ -33,7 +33,7 @@ from casice.commands.common import (
     ice_time_range,
     option_ranges_markdown,
 )
-from casice.tomlio import DataFileError
+from casice.io.tomlio import DataFileError
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
 #: Examples per command. The default run is derandomized (the same examples in CI every time);

@@ -267,8 +267,8 @@ def test_unwritable_output_folder_is_a_clear_error(model, tmp_path):
 
 
 def test_ten_minute_scenario_in_c_matches_python(tmp_path_factory):
-    from casice.scenarios import load_scenario
-    from casice.simulate import build_closed_loop, model_for_scenario, simulate
+    from casice.simulation.scenarios import load_scenario
+    from casice.simulation.simulate import build_closed_loop, model_for_scenario, simulate
 
     sc = load_scenario("exit_icing_climb")  # icing, climb out of the band, melting
     sc = dataclasses.replace(sc, duration_s=600.0, linearize_every_s=0.0)
@@ -293,7 +293,7 @@ def test_c_example_builds_and_runs(built, tmp_path):
     ex = pathlib.Path(__file__).resolve().parents[1] / "examples" / "realtime_c"
     trim = tmp_path / "trim_point.txt"
     from casice import build_model as bm
-    from casice.trim import trim as do_trim
+    from casice.trimming.api import trim as do_trim
 
     m = bm()
     tr = do_trim(m, 4450, 125, 0)
@@ -372,7 +372,7 @@ def test_compiler_that_writes_nothing_leaves_the_previous_build_intact(model, bu
 
 
 def test_jit_without_a_compiler_is_one_line(monkeypatch, tmp_path):
-    from casice.jit import JitError, jit_options
+    from casice.util.jit import JitError, jit_options
 
     monkeypatch.setenv("PATH", str(tmp_path))  # no gcc here
     with pytest.raises(JitError, match="needs a C compiler") as exc:

@@ -59,7 +59,7 @@ def _compile(out: Path, main: Path, gens: list[Path], compiler: str = "gcc") -> 
 def test_sim_dynamics_exports_the_ice_counter_rate(model, cm):
     """casice_sim_dynamics is the augmented model: the 12 state derivatives at the counter's
     ice time, and the counter's rate, 1 min/min inside the band, -melt_rate outside."""
-    from casice.simulate import augmented_dynamics
+    from casice.simulation.simulate import augmented_dynamics
 
     F = augmented_dynamics(model)
     p = model.p(h_ice_min_m=3000.0, h_ice_max_m=6000.0, melt_rate=0.7)
@@ -79,7 +79,7 @@ def test_sim_dynamics_exports_the_ice_counter_rate(model, cm):
 
 
 def test_checked_step_refuses_nan_and_out_of_limit_inputs(model, cm, built):
-    from casice.trim import trim
+    from casice.trimming.api import trim
 
     tr = trim(model, 4450, 125, 0)
     xs, u, p = np.r_[tr.x, 0.0], tr.u, tr.p
@@ -130,8 +130,8 @@ def test_identity_abi_dt_and_names(model, cm, built):
         getattr(lib, fn).restype = ctypes.c_char_p
         getattr(lib, fn).argtypes = [ctypes.c_char, ctypes.c_int]
     lib.casice_size.argtypes = [ctypes.c_char]
-    from casice.simulate import SIM_STATE_NAMES
-    from casice.symbolic_model import INPUT_NAMES, OUTPUT_NAMES, OUTPUT_UNITS, PARAM_NAMES
+    from casice.model.symbolic_model import INPUT_NAMES, OUTPUT_NAMES, OUTPUT_UNITS, PARAM_NAMES
+    from casice.simulation.simulate import SIM_STATE_NAMES
 
     for kind, names in ((b"x", SIM_STATE_NAMES), (b"u", INPUT_NAMES), (b"p", PARAM_NAMES),
                         (b"y", OUTPUT_NAMES)):
@@ -156,7 +156,7 @@ def test_model_hash_is_what_was_built_the_build_key_how(model, built, tmp_path):
     assert pref.model_hash == built.model_hash and pref.key != built.key
     other = cg.generate(build_model("citation2", icing="nominal"), tmp_path / "clean")
     assert other.model_hash != built.model_hash
-    from casice.trim import trim
+    from casice.trimming.api import trim
 
     tr = trim(model, 4450, 125, 0)
     trim_file = cg.write_trim_point(tmp_path / "trim_O2.txt", np.r_[tr.x, 0.0], tr.u, tr.p,
@@ -295,8 +295,8 @@ def test_codegen_scenario_closed_loop_from_c_equals_simulate(scenario, tmp_path)
     steps) flies the scenario; equal to simulate() to 1e-12 (relative, absolute below 1: the
     same arithmetic, compiled twice)."""
     from casice.cli import main
-    from casice.scenarios import load_scenario
-    from casice.simulate import model_for_scenario, simulate
+    from casice.simulation.scenarios import load_scenario
+    from casice.simulation.simulate import model_for_scenario, simulate
 
     gen = tmp_path / "gen"
     assert main(["codegen", "--out", str(gen), "--scenario", scenario]) == 0
@@ -333,7 +333,7 @@ def test_c_newton_trim_equals_casice_trim(model, cm, t_ice):
     """The C level trim (Newton on the exported Jacobian, from its built-in guess) equals
     casice trim's (IPOPT / its Newton fast path) to 1e-9 in every state and input (both solve
     the same square system to its rounding; 1e-9 allows for the conditioning)."""
-    from casice.trim import trim
+    from casice.trimming.api import trim
 
     for h, V in ((4450.0, 125.0), (1000.0, 100.0), (6000.0 - 500.0 * t_ice, 140.0 - 5.0 * t_ice)):
         tr = trim(model, h, V, t_ice)
@@ -356,7 +356,7 @@ def test_docs_and_example_are_reproducible():
     docs = (Path(__file__).resolve().parents[1] / "docs" / "codegen.md").read_text()
     assert "--opt=-O2" in docs and "--opt -O2" not in docs
     main_c = (EXAMPLE / "main.c").read_text()
-    from casice.scenarios import load_scenario
+    from casice.simulation.scenarios import load_scenario
 
     sc = load_scenario("elevator_doublet")
     (pi,) = sc.inputs

@@ -1,11 +1,12 @@
-"""casice.derivatives: AD derivatives vs the data file, the gradient method vs its step size."""
+"""casice.linear.derivatives: AD derivatives vs the data file, the gradient method vs its step
+size."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from casice.derivatives import (
+from casice.linear.derivatives import (
     COEFFICIENTS,
     DERIVATIVES,
     GRADIENT_STEPS,
@@ -14,7 +15,7 @@ from casice.derivatives import (
     perturbation_point,
     stability_coefficients,
 )
-from casice.trim import Trimmer
+from casice.trimming.api import Trimmer
 
 
 @pytest.fixture(scope="module")

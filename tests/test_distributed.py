@@ -16,7 +16,7 @@ pytestmark = pytest.mark.dist
 dd = pytest.importorskip("dask.distributed",
                          reason="needs the dist extra: pip install 'casice[dist]'")
 
-from casice.distributed import (  # noqa: E402
+from casice.analysis.distributed import (  # noqa: E402
     DIST_HINT,
     DistributedError,
     ModelSpec,
@@ -26,7 +26,7 @@ from casice.distributed import (  # noqa: E402
     require_dask,
     run_sweep,
 )
-from casice.uq import UQKernel, load_uq_config  # noqa: E402
+from casice.analysis.uq import UQKernel, load_uq_config  # noqa: E402
 
 N_POINTS = 200
 
@@ -175,7 +175,7 @@ def test_modes_grid_kernel_matches_the_modal_study(citation):
 
 
 def test_scenario_batch():
-    from casice.distributed import SCENARIO_COLUMNS, ScenarioKernel
+    from casice.analysis.distributed import SCENARIO_COLUMNS, ScenarioKernel
 
     r = run_sweep(ScenarioKernel(), ["doublets_clean"], workers=0, progress=False)
     row = dict(zip(SCENARIO_COLUMNS, r.data["summary"][0], strict=True))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from casice.encounter import EncounterSection, encounter_section
+from casice.analysis.encounter import EncounterSection, encounter_section
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def test_sentences_are_checkable_against_their_numbers(section):
     rise."""
     import copy
 
-    from casice.encounter import sentences_from
+    from casice.analysis.encounter import sentences_from
     from casice.report import prose
 
     said = [prose.encounter(section.numbers, i) for i in range(len(section.sentences))]

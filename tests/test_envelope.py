@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from casice.envelope import required_throttle, speed_envelope
-from casice.trim import TrimError, Trimmer
-from casice.trim_study import run_trim_study
+from casice.analysis.trim_study import run_trim_study
+from casice.trimming.api import TrimError, Trimmer
+from casice.trimming.envelope import required_throttle, speed_envelope
 
 
 @pytest.fixture(scope="module")

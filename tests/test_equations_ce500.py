@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 from oracles import CE500_ASYMMETRIC_QUOTED, CE500_SYMMETRIC_QUOTED
 
-from casice.atmosphere import altitude_for_density
+from casice.model.atmosphere import altitude_for_density
 
 SYMMETRIC, ASYMMETRIC = CE500_SYMMETRIC_QUOTED, CE500_ASYMMETRIC_QUOTED
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from casice import build_model
-from casice.escape import (
+from casice.simulation.escape import (
     EscapeError,
     EscapeRequest,
     constraint_violations,

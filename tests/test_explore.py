@@ -46,7 +46,7 @@ def test_config_defaults_and_validation():
 
 def test_level_regions_match_hq_grade():
     from casice.explore.regions import cap_level_grid, mode_level_grid
-    from casice.hq import CATEGORIES, CLASSES, Mode, grade
+    from casice.hq.grading import CATEGORIES, CLASSES, Mode, grade
 
     rng = np.random.default_rng(7)
     spans = {"short_period": (-6, 1, 8), "phugoid": (-0.1, 0.05, 0.3),
@@ -80,7 +80,7 @@ def test_fly_scenario_toml_round_trip():
         scenario_dict,
         scenario_toml,
     )
-    from casice.scenarios import parse_scenario
+    from casice.simulation.scenarios import parse_scenario
 
     cfg = ExploreConfig(maneuver="turn", bank_deg=20.0)
     req = parse_fly_request({"pilot_input": "rudder_doublet", "amplitude_deg": 3,
@@ -110,7 +110,7 @@ def test_channel_subset_model_matches_preset(citation):
     """A subset built by the explore engine is the preset's model where one exists, and a
     channel that is off is exactly clean."""
     from casice.explore.engine import build_channel_model
-    from casice.symbolic_model import build_model
+    from casice.model.symbolic_model import build_model
 
     x = citation.x(V=125.0, alpha=0.06, theta=0.06, q=0.01)
     u = citation.u(de=-0.01, thr=0.6)

@@ -8,7 +8,7 @@ import socket
 import numpy as np
 import pytest
 
-from casice import fgnet
+from casice.codegen import fgnet
 
 
 def _state():

@@ -1,4 +1,4 @@
-"""casice.fileio: atomic writes with ordinary file modes, CSV and JSON-ready values."""
+"""casice.io.fileio: atomic writes with ordinary file modes, CSV and JSON-ready values."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import stat
 import numpy as np
 import pytest
 
-from casice.fileio import (
+from casice.io.fileio import (
     atomic_write_bytes,
     atomic_write_text,
     csv_text,

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from casice import hq
-from casice.hq import Mode, grade, lateral_modes, longitudinal_modes
+from casice.hq import grading as hq
+from casice.hq.grading import Mode, grade, lateral_modes, longitudinal_modes
 
 LN2 = math.log(2.0)
 

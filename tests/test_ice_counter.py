@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from casice.simulate import augmented_dynamics, plant_step
-from casice.trim import trim
+from casice.simulation.simulate import augmented_dynamics, plant_step
+from casice.trimming.api import trim
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from casice.icing import (
+from casice.model.icing import (
     CHANNEL_OF,
     PRESETS,
     IcingDataError,

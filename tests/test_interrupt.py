@@ -1,7 +1,8 @@
 """Ctrl-C and SIGTERM stop every command promptly, with 130/143, one line and no traceback.
 
 CasADi swallows a KeyboardInterrupt raised inside IPOPT or an evaluation and carries on
-(`casice.interrupt`); these tests send the signals to real `casice` processes at several delays,
+(`casice.util.interrupt`); these tests send the signals to real `casice` processes at several
+delays,
 so that some land during imports, some during model building and some inside IPOPT solves.
 """
 

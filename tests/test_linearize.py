@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from oracles import CE500_ASYMMETRIC_QUOTED, CE500_SYMMETRIC_QUOTED, richardson
 
-from casice.atmosphere import altitude_for_density
-from casice.hq import lateral_modes, longitudinal_modes
-from casice.linearize import LAT_STATES, LON_STATES, Linearizer, linearize
-from casice.modes_study import modes_vs_ice, relative_changes
-from casice.trim import TrimError, Trimmer
+from casice.analysis.modes_study import modes_vs_ice, relative_changes
+from casice.hq.grading import lateral_modes, longitudinal_modes
+from casice.linear.linearize import LAT_STATES, LON_STATES, Linearizer, linearize
+from casice.model.atmosphere import altitude_for_density
+from casice.trimming.api import TrimError, Trimmer
 
 # Ce500 reference eigenvalues: TU Delft lecture notes as quoted in
 # shared/reference/aircraft/cessna_ce500_citation_i.toml (symmetric in units of V/c, asymmetric
@@ -116,7 +116,7 @@ def test_bad_point_raises(citation):
 
 @pytest.mark.parametrize("t_ice", [12.0, -3.0, float("nan")])
 def test_linearize_rejects_ice_times_outside_the_model_range(citation, t_ice):
-    from casice.symbolic_model import ModelInputError
+    from casice.model.symbolic_model import ModelInputError
 
     x, u, p = citation.x(alpha=0.05), citation.u(thr=0.5), citation.p(t_ice_min=t_ice)
     with pytest.raises(ModelInputError) as exc:
@@ -126,7 +126,7 @@ def test_linearize_rejects_ice_times_outside_the_model_range(citation, t_ice):
 
 
 def test_ce500_eigenvalues_via_trim_linearize_and_hq(ce500):
-    from casice.trim import trim
+    from casice.trimming.api import trim
 
     ac = ce500.aircraft
     V = ac.reference["V_m_s"]

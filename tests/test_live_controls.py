@@ -13,10 +13,15 @@ import numpy as np
 import pytest
 
 from casice import codegen as cg
-from casice import fgnet
-from casice.realtime import StickMapping, read_pilot_log, run_piloted_realtime, write_pilot_log
-from casice.scenarios import load_scenario
-from casice.simulate import build_closed_loop, model_for_scenario, simulate
+from casice.codegen import fgnet
+from casice.codegen.realtime import (
+    StickMapping,
+    read_pilot_log,
+    run_piloted_realtime,
+    write_pilot_log,
+)
+from casice.simulation.scenarios import load_scenario
+from casice.simulation.simulate import build_closed_loop, model_for_scenario, simulate
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                               reason="needs a C compiler")
@@ -307,7 +312,7 @@ def test_net_ctrls_packets_both_backends_and_errors():
 
 
 def test_stick_mapping_full_travel_reaches_the_limits(citation):
-    from casice.trim import trim
+    from casice.trimming.api import trim
 
     tr = trim(citation, 4450.0, 125.0, 0.0)
     lo, hi = citation.input_bounds()

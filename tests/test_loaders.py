@@ -1,4 +1,4 @@
-"""The shared TOML reader (casice.tomlio) and the hardened loaders, case by case.
+"""The shared TOML reader (casice.io.tomlio) and the hardened loaders, case by case.
 
 Each case below was accepted silently or crashed with a bare Python exception before the
 loaders shared one reader; each now fails on one line naming the file, the key, the value
@@ -19,13 +19,14 @@ import pytest
 from tomlwrite import dumps
 
 import casice
-from casice import aircraft as aircraft_mod
-from casice import icing as icing_mod
-from casice import scenarios as scenarios_mod
-from casice.aircraft import AircraftDataError, load_aircraft
-from casice.criteria import CriteriaDataError, criteria_path, load_criteria
-from casice.icing import IcingDataError, load_icing_params
-from casice.scenarios import (
+from casice.hq.criteria import CriteriaDataError, criteria_path, load_criteria
+from casice.io.tomlio import DataFileError, Range, ranges_markdown, suggest
+from casice.model import aircraft as aircraft_mod
+from casice.model import icing as icing_mod
+from casice.model.aircraft import AircraftDataError, load_aircraft
+from casice.model.icing import IcingDataError, load_icing_params
+from casice.simulation import scenarios as scenarios_mod
+from casice.simulation.scenarios import (
     DT_MAX_S,
     MAX_STEPS,
     ScenarioError,
@@ -33,7 +34,6 @@ from casice.scenarios import (
     load_scenario,
     parse_scenario,
 )
-from casice.tomlio import DataFileError, Range, ranges_markdown, suggest
 
 if sys.version_info >= (3, 11):
     import tomllib

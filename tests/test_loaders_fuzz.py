@@ -26,10 +26,10 @@ from hypothesis import strategies as st
 from tomlwrite import dumps
 
 import casice
-from casice.aircraft import AircraftDataError, load_aircraft
-from casice.criteria import CriteriaDataError, criteria_path, load_criteria
-from casice.icing import IcingDataError, IcingModel, load_icing_params, resolve_channels
-from casice.scenarios import MAX_STEPS, ScenarioError, ScenarioWarning, load_scenario
+from casice.hq.criteria import CriteriaDataError, criteria_path, load_criteria
+from casice.model.aircraft import AircraftDataError, load_aircraft
+from casice.model.icing import IcingDataError, IcingModel, load_icing_params, resolve_channels
+from casice.simulation.scenarios import MAX_STEPS, ScenarioError, ScenarioWarning, load_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -1,4 +1,5 @@
-"""Live envelope margins (casice.margins) against independent computations with casice.trim."""
+"""Live envelope margins (casice.trimming.margins) against independent computations with
+casice.trim."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ import numpy as np
 import pytest
 
 from casice import build_model
-from casice.envelope import speed_envelope
-from casice.margins import MARGIN_NAMES, level_margins, margins_dict
-from casice.trim import TrimError, Trimmer, max_exposure
+from casice.trimming.api import TrimError, Trimmer, max_exposure
+from casice.trimming.envelope import speed_envelope
+from casice.trimming.margins import MARGIN_NAMES, level_margins, margins_dict
 
 
 @pytest.fixture(scope="module")
@@ -141,8 +142,8 @@ def test_margins_are_finite_or_inf_everywhere(model):
 
 
 def test_level_margins_from_a_grading(model):
-    from casice.modes_study import modal_point
-    from casice.trim import trim
+    from casice.analysis.modes_study import modal_point
+    from casice.trimming.api import trim
 
     pt = modal_point(model, trim(model, 4450.0, 125.0, 1.0))
     lm = level_margins(pt.grading)
@@ -185,9 +186,9 @@ def test_margins_in_generated_c_equal_casadi(model, tmp_path):
 def test_realtime_stream_carries_the_margins(tmp_path):
     import dataclasses
 
-    from casice.realtime import run_scenario_realtime
-    from casice.scenarios import load_scenario
-    from casice.simulate import model_for_scenario, simulate
+    from casice.codegen.realtime import run_scenario_realtime
+    from casice.simulation.scenarios import load_scenario
+    from casice.simulation.simulate import model_for_scenario, simulate
 
     sc = dataclasses.replace(load_scenario("level_flight_icing"), duration_s=2.0,
                              linearize_every_s=0.0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import casice
-from casice.icing import IcingDataError
+from casice.model.icing import IcingDataError
 
 
 def test_function_signature(citation):

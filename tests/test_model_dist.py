@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from casice.symbolic_model import DIST_NAMES, OUTPUT_NAMES
+from casice.model.symbolic_model import DIST_NAMES, OUTPUT_NAMES
 
 IW = {n: i for i, n in enumerate(DIST_NAMES)}
 IY = {n: i for i, n in enumerate(OUTPUT_NAMES)}

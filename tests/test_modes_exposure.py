@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 
 import casice
-from casice.cli import main
-from casice.modes_study import (
+from casice.analysis.modes_study import (
     ModalPoint,
     ModalStudy,
     exposure_windows,
@@ -25,9 +24,10 @@ from casice.modes_study import (
     modes_vs_ice,
     window_sentence,
 )
-from casice.scenarios import parse_scenario
-from casice.simulate import modal_history, simulate
-from casice.trim import TrimError, Trimmer, max_exposure, trim, trim_fallback
+from casice.cli import main
+from casice.simulation.scenarios import parse_scenario
+from casice.simulation.simulate import modal_history, simulate
+from casice.trimming.api import TrimError, Trimmer, max_exposure, trim, trim_fallback
 
 H, V = 4450.0, 125.0
 
@@ -167,7 +167,7 @@ def test_cli_table_names_the_trim_kind_and_the_window(capsys, loss):
 
 
 def test_modes_csv_has_the_trim_kind(citation):
-    from casice.modes_study import modes_csv
+    from casice.analysis.modes_study import modes_csv
 
     st = modes_vs_ice(citation, ice_times_min=[0.0, 6.0])
     rows = list(csv.DictReader(io.StringIO(modes_csv(st))))

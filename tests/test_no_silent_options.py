@@ -19,8 +19,8 @@ from pathlib import Path
 import pytest
 
 from casice.cli import main
-from casice.realtime import PILOT_LOG_COLUMNS
-from casice.scenarios import ScenarioError, load_scenario
+from casice.codegen.realtime import PILOT_LOG_COLUMNS
+from casice.simulation.scenarios import ScenarioError, load_scenario
 
 
 def _one_line_error(capsys, rc: int) -> str:
@@ -53,7 +53,7 @@ def test_envelope_banks_in_a_turn_are_flown(tmp_path, capsys):
     assert main(["envelope", "--ice-times", "0", "--speeds", "125", "--maneuver", "turn",
                  "--banks", "20,30", "--out", str(out), "--no-progress", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["feasible"] == 2
-    from casice.trim_grid import TrimGrid
+    from casice.trimming.grid import TrimGrid
 
     g = TrimGrid.load(out)
     assert g["phi_deg"].ravel() == pytest.approx([20.0, 30.0], abs=2.0)  # banked, not level

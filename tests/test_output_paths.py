@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from casice.cli import main
-from casice.fileio import OutputFolderError, check_writable_dir, check_writable_file
+from casice.io.fileio import OutputFolderError, check_writable_dir, check_writable_file
 
 #: Each command with the options that make it write into ``{out}`` (a folder, or the stem
 #: of envelope's files, or realtime's record file).

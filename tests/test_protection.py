@@ -9,8 +9,8 @@ import shutil
 import numpy as np
 import pytest
 
-from casice.scenarios import ScenarioError, load_scenario, parse_scenario
-from casice.simulate import build_closed_loop, model_for_scenario, simulate
+from casice.simulation.scenarios import ScenarioError, load_scenario, parse_scenario
+from casice.simulation.simulate import build_closed_loop, model_for_scenario, simulate
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import socket
 import numpy as np
 import pytest
 
-from casice import fgnet
-from casice.realtime import run_paced, run_scenario_realtime
+from casice.codegen import fgnet
+from casice.codegen.realtime import run_paced, run_scenario_realtime
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
                               reason="needs a C compiler")
@@ -110,7 +110,7 @@ def test_flightgear_gets_calibrated_airspeed_and_pilot_accelerations(cache):
     not of the model."""
     import math
 
-    from casice.atmosphere import calibrated_airspeed
+    from casice.model.atmosphere import calibrated_airspeed
 
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.bind(("127.0.0.1", 0))

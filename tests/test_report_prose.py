@@ -252,9 +252,9 @@ def test_verify_catches_a_sentence_that_contradicts_its_data():
 @pytest.fixture(scope="module")
 def modes_result():
     """A real modal study (clean and the last trimmable point) as the report's stage has it."""
-    from casice.modes_study import modes_vs_ice, relative_changes
+    from casice.analysis.modes_study import modes_vs_ice, relative_changes
     from casice.report.stages.modes import ModesResult
-    from casice.trim import max_exposure
+    from casice.trimming.api import max_exposure
 
     m = casice.build_model("citation2")
     t = max_exposure(m, altitude_m=4450.0, speed_m_s=125.0).t_max_min

@@ -21,7 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from casice.distributed import (
+from casice.analysis.distributed import (
     CHUNK_FORMAT,
     DistributedError,
     ModelSpec,
@@ -29,7 +29,7 @@ from casice.distributed import (
     modes_grid_items,
     run_sweep,
 )
-from casice.uq import IshigamiKernel
+from casice.analysis.uq import IshigamiKernel
 
 KERNEL = IshigamiKernel()
 N, CHUNK = 60, 10

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from casice.cli import main
-from casice.scenarios import (
+from casice.simulation.scenarios import (
     ScenarioError,
     available_scenarios,
     load_scenario,

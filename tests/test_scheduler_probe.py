@@ -25,7 +25,7 @@ import pytest
 dd = pytest.importorskip("dask.distributed",
                          reason="needs the dist extra: pip install 'casice[dist]'")
 
-from casice.distributed import (  # noqa: E402
+from casice.analysis.distributed import (  # noqa: E402
     MAX_HANDSHAKE_BYTES,
     DistributedError,
     probe_scheduler,

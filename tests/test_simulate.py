@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 from scipy.signal import find_peaks
 
-from casice.hq import lateral_modes, longitudinal_modes
-from casice.scenarios import parse_scenario
-from casice.simulate import (
+from casice.hq.grading import lateral_modes, longitudinal_modes
+from casice.simulation.scenarios import parse_scenario
+from casice.simulation.simulate import (
     build_closed_loop,
     integrate_cvodes,
     modal_history,
     simulate,
 )
-from casice.trim import max_exposure
+from casice.trimming.api import max_exposure
 
 DOUBLET = {"duration_s": 60.0, "inputs": [
     {"target": "de", "shape": "doublet", "amplitude_deg": 2.0, "start_s": 1.0, "duration_s": 2.0},
@@ -222,8 +222,8 @@ def test_phugoid_response_covers_three_periods_at_the_linear_period(citation):
     # the simulated period (speed peaks after the pulse has died out) is the linear one of the
     # longitudinal block WITH altitude (V, alpha, q, theta, h): the density gradient shortens
     # the phugoid by about 4 % against the 4x4 block, which neglects it (62.35 s vs 64.9 s)
-    from casice.linearize import linearize
-    from casice.trim import trim
+    from casice.linear.linearize import linearize
+    from casice.trimming.api import trim
 
     V = res.xs[:, 0]
     k0 = int(np.argmax(res.t >= 30.0))
@@ -238,7 +238,7 @@ def test_phugoid_response_covers_three_periods_at_the_linear_period(citation):
 
 
 def test_summary_is_typed_and_the_time_history_is_csv(citation):
-    from casice.simulate import TIME_HISTORY_COLUMNS, SimSummary
+    from casice.simulation.simulate import TIME_HISTORY_COLUMNS, SimSummary
 
     sc = _sc({"duration_s": 2.0, "linearize_every_s": 0})
     res = simulate(citation, sc)
@@ -261,7 +261,7 @@ def test_summary_is_typed_and_the_time_history_is_csv(citation):
 
 
 def test_sim_settings_replace_the_keyword_options(citation):
-    from casice.simulate import SimSettings
+    from casice.simulation.simulate import SimSettings
 
     sc = _sc({"duration_s": 4.0, "linearize_every_s": 0})
     a = simulate(citation, sc, dt=0.01, chunk_s=1.0)

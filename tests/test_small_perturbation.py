@@ -1,4 +1,4 @@
-"""casice.small_perturbation: the thesis's gradient-derivative pipeline beside the exact
+"""casice.linear.small_perturbation: the thesis's gradient-derivative pipeline beside the exact
 linearization."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from casice.small_perturbation import (
+from casice.linear.small_perturbation import (
     EXACT,
     VARIANTS,
     SmallPerturbationOptions,
@@ -19,7 +19,7 @@ from casice.small_perturbation import (
     thrust_speed_derivative,
     trend_attribution,
 )
-from casice.trim import Trimmer
+from casice.trimming.api import Trimmer
 
 
 @pytest.fixture(scope="module")

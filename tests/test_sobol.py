@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from casice.uq import (
+from casice.analysis.uq import (
     IshigamiKernel,
     Parameter,
     UQKernel,
@@ -161,7 +161,7 @@ def test_casice_study_equals_salib():
     parameters: 120 aircraft), every scalar output."""
     _salib()
     cfg = load_uq_config().with_grid([0.0, 3.0, 5.0])
-    from casice.distributed import ModelSpec
+    from casice.analysis.distributed import ModelSpec
 
     common = dict(spec=ModelSpec(), names=cfg.names, ice_times_min=cfg.ice_times_min,
                   sobol_times_min=cfg.sobol_times_min, altitude_m=cfg.altitude_m,

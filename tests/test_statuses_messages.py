@@ -33,7 +33,7 @@ def test_escape_requests_that_cannot_be_posed_are_refused_first(tmp_path, capsys
 
 
 def test_escape_library_names_the_free_time_limit(citation):
-    from casice.escape import EscapeError, EscapeRequest, _check_request
+    from casice.simulation.escape import EscapeError, EscapeRequest, _check_request
 
     with pytest.raises(EscapeError, match="horizon_s = 4 s is below the 10 s a min-ice"):
         _check_request(citation, EscapeRequest(horizon_s=4.0, node_s=1.0), {})
@@ -42,7 +42,7 @@ def test_escape_library_names_the_free_time_limit(citation):
 
 
 def test_exclusive_bounds_are_said_in_words(citation, capsys):
-    from casice.trim import trim
+    from casice.trimming.api import trim
 
     with pytest.raises(ValueError, match=r"bank angle must be between 0 and 80 deg "
                                          r"\(exclusive; either sign\), got 80"):

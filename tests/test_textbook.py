@@ -1,4 +1,5 @@
-"""casice.textbook: the TU Delft lecture-notes 4x4 models, and casice's clean modes against them.
+"""casice.analysis.textbook: the TU Delft lecture-notes 4x4 models, and casice's clean modes against
+them.
 
 References: the Ce500 lecture-notes example (shared/reference/aircraft/cessna_ce500_citation_i.toml,
 block [computed_here]: the textbook 4x4 equations evaluated with the table's derivatives, mu_c =
@@ -16,8 +17,7 @@ import numpy as np
 import pytest
 from oracles import CE500_ASYMMETRIC_COMPUTED, CE500_SYMMETRIC_COMPUTED
 
-from casice.linearize import linearize
-from casice.textbook import (
+from casice.analysis.textbook import (
     AsymmetricDerivatives,
     SymmetricDerivatives,
     TextbookCondition,
@@ -30,7 +30,8 @@ from casice.textbook import (
     longitudinal_to_casice,
     nominal_modes,
 )
-from casice.trim import Trimmer
+from casice.linear.linearize import linearize
+from casice.trimming.api import Trimmer
 
 # Ce500 [computed_here]: lambda_c (V/c) and lambda_b (V/b)
 CE500_SYM, CE500_ASYM = CE500_SYMMETRIC_COMPUTED, CE500_ASYMMETRIC_COMPUTED

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from casice.cli import main
-from casice.trim import TrimError, Trimmer, max_exposure, trim, trim_sweep
+from casice.trimming.api import TrimError, Trimmer, max_exposure, trim, trim_sweep
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +173,7 @@ def test_sweeps_over_other_parameters(citation, trimmer):
 
 def test_jit_compiled_trim_gives_the_same_point(citation, trimmer):
     """TrimSettings(jit=True) compiles the NLP with the system compiler: same trim, to rounding."""
-    from casice.trim import TrimSettings
+    from casice.trimming.api import TrimSettings
 
     tj = Trimmer(citation, TrimSettings(jit=True))
     a, b = tj.solve(4450.0, 125.0, 2.0), trimmer.solve(4450.0, 125.0, 2.0)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import casice
-from casice.trim import _CORES, TrimError, Trimmer, TrimSettings, _core, trim
+from casice.trimming.api import _CORES, TrimError, Trimmer, TrimSettings, _core, trim
 
 
 def _random_conditions(model, n: int, seed: int = 20240611) -> list[tuple]:

@@ -9,10 +9,10 @@ import json
 import numpy as np
 import pytest
 
+from casice.analysis.modes_study import modes_vs_ice
 from casice.cli import main
-from casice.modes_study import modes_vs_ice
-from casice.trim import TrimError, Trimmer, TrimResult
-from casice.trim_grid import GRID_VARIABLES, TrimGrid, trim_grid
+from casice.trimming.api import TrimError, Trimmer, TrimResult
+from casice.trimming.grid import GRID_VARIABLES, TrimGrid, trim_grid
 
 
 @pytest.fixture(scope="module")

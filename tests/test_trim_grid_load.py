@@ -23,8 +23,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from casice.trim import Trimmer
-from casice.trim_grid import TrimGrid, TrimGridError, trim_grid
+from casice.trimming.api import Trimmer
+from casice.trimming.grid import TrimGrid, TrimGridError, trim_grid
 
 SETTINGS = settings(max_examples=150, deadline=None, database=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture,

@@ -1,4 +1,4 @@
-"""Trimmers of one model share its solver and fast-path buffers (casice.trim._core): two
+"""Trimmers of one model share its solver and fast-path buffers (casice.trimming.api._core): two
 threads trimming at once must each get the answer a single thread gets.
 
 The explorer runs its trajectory and its speed envelope in two threads on one model; before

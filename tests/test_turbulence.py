@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.signal import get_window
 
-from casice import disturbances as d
+from casice.simulation import disturbances as d
 
 FT, KT = 0.3048, 0.514444
 B_CIT = 15.911  # Citation II span [m]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import casice
-from casice.uq import (
+from casice.analysis.uq import (
     GRID_QUANTITIES,
     IshigamiKernel,
     Parameter,
@@ -117,7 +117,7 @@ def test_wilson_interval():
 
 
 def test_ishigami_sobol_indices_through_the_study_path():
-    from casice.uq import sobol_sweep
+    from casice.analysis.uq import sobol_sweep
 
     S1, ST = ishigami_indices()
     np.testing.assert_allclose(S1, [0.3139, 0.4424, 0.0], atol=1e-4)
@@ -133,7 +133,7 @@ def test_ishigami_sobol_indices_through_the_study_path():
 
 
 def test_small_study_and_report_section(citation, tmp_path):
-    from casice.uq import report_section, run_uq
+    from casice.analysis.uq import report_section, run_uq
 
     cfg = load_uq_config().with_grid([0.0, 2.5, 3.0, 5.0, 7.5])
     r1 = run_uq(citation, 16, seed=3, config=cfg, workers=0, progress=False)
@@ -173,11 +173,12 @@ def test_cli_uq_serial(tmp_path, capsys):
 
 def test_core_imports_without_the_dist_extra():
     code = ("import sys; sys.modules['dask'] = None; sys.modules['dask.distributed'] = None; "
-            "sys.modules['SALib'] = None; import casice, casice.uq, casice.distributed; "
+            "sys.modules['SALib'] = None; import casice, casice.analysis.uq; "
+            "import casice.analysis.distributed; "
             "from casice.cli import _parser; h = _parser().format_help(); "
             "assert 'uq' in h and 'report' in h; "
-            "from casice.distributed import run_sweep, DistributedError\n"
-            "try:\n run_sweep(casice.uq.IshigamiKernel(), [(0, 0, 0)], workers=1, "
+            "from casice.analysis.distributed import run_sweep, DistributedError\n"
+            "try:\n run_sweep(casice.analysis.uq.IshigamiKernel(), [(0, 0, 0)], workers=1, "
             "progress=False)\nexcept DistributedError as e:\n print(e)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
@@ -189,8 +190,8 @@ def test_findings_are_checkable_against_their_numbers(citation):
     probability no longer matches the text."""
     import copy
 
+    from casice.analysis.uq import run_uq
     from casice.report import prose
-    from casice.uq import run_uq
 
     cfg = load_uq_config().with_grid([0.0, 2.5, 3.0, 5.0])
     res = run_uq(citation, 8, seed=5, config=cfg, workers=0, progress=False)

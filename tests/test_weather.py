@@ -13,12 +13,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from casice import accretion as acc
-from casice import weather as wx
-from casice.atmosphere import isa
-from casice.scenarios import ScenarioError, parse_scenario
-from casice.simulate import augmented_dynamics, model_for_scenario, simulate
-from casice.symbolic_model import build_model
+from casice.model import accretion as acc
+from casice.model import weather as wx
+from casice.model.atmosphere import isa
+from casice.model.symbolic_model import build_model
+from casice.simulation.scenarios import ScenarioError, parse_scenario
+from casice.simulation.simulate import augmented_dynamics, model_for_scenario, simulate
 
 FT, KT, IN, LBM = 0.3048, 0.514444, 0.0254, 0.45359237
 
@@ -156,7 +156,7 @@ def _run(extra):
 
 
 def test_thesis_band_weather_reproduces_the_counter_and_trajectory():
-    from casice.scenarios import load_scenario
+    from casice.simulation.scenarios import load_scenario
 
     sc = load_scenario("level_flight_icing")
     a = simulate(model_for_scenario(sc), sc)
@@ -252,8 +252,8 @@ def test_anti_ice_bleed_moves_the_loss_of_level_flight_as_an_independent_trim_sa
     throttle 1/(1 - b): thrust is linear in the throttle, so thrust x (1 - b) at throttle 1 is
     the unbled aircraft at throttle 1 - b. Independent: bisection of plain IPOPT trims of the
     unbled model with the throttle limit 1 - b."""
-    from casice.icing_encounter import point_weather, weather_encounter
-    from casice.trim import TrimError, trim
+    from casice.analysis.icing_encounter import point_weather, weather_encounter
+    from casice.trimming.api import TrimError, trim
 
     e = weather_encounter(point_weather(0.3, 15, -20), 125.0, 4450.0)
     m = build_model()

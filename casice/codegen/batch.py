@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..symbolic_model import Model
+from ..model.symbolic_model import Model
 from .build import CodegenResult, build_cached
 from .loader import CompiledModel
 from .options import CodegenError

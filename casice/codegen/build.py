@@ -21,8 +21,8 @@ from typing import Any
 
 import casadi as ca
 
-from ..fileio import atomic_write_text
-from ..symbolic_model import Model
+from ..io.fileio import atomic_write_text
+from ..model.symbolic_model import Model
 from .csource import (
     CODEGEN_FORMAT,
     KEY_TAG,

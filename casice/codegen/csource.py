@@ -17,9 +17,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..atmosphere import H_MAX_M
-from ..simulate import SIM_STATE_NAMES
-from ..symbolic_model import (
+from ..model.atmosphere import H_MAX_M
+from ..model.symbolic_model import (
     INPUT_NAMES,
     INPUT_UNITS,
     OUTPUT_NAMES,
@@ -28,6 +27,7 @@ from ..symbolic_model import (
     PARAM_UNITS,
     Model,
 )
+from ..simulation.simulate import SIM_STATE_NAMES
 from .functions import SIM_STATE_UNITS
 from .options import CodegenError
 from .templates import render

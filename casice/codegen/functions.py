@@ -7,8 +7,8 @@ from collections.abc import Sequence
 
 import casadi as ca
 
-from ..simulate import augmented_dynamics, plant_step
-from ..symbolic_model import STATE_UNITS, Model
+from ..model.symbolic_model import STATE_UNITS, Model
+from ..simulation.simulate import augmented_dynamics, plant_step
 from .options import CodegenError
 
 __all__ = [
@@ -58,7 +58,7 @@ def pilot_accel_function(model: Model) -> ca.Function:
 def jacobian_function(model: Model) -> ca.Function:
     """``casice_jacobian(x, u, p) -> (A[12x12], B[12x7])``: exact, dense.
 
-    The model's one Jacobian factory (:meth:`casice.symbolic_model.Model.jacobian_function`),
+    The model's one Jacobian factory (:meth:`casice.model.symbolic_model.Model.jacobian_function`),
     under the name the generated C has always used.
     """
     x = ca.SX.sym("x", model.nx)

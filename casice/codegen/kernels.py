@@ -1,6 +1,6 @@
 """Specialised C kernels of the bspline stall tables.
 
-CasADi's ``interpolant(..., "bspline")`` (the :class:`~casice.icing.StallTable` of
+CasADi's ``interpolant(..., "bspline")`` (the :class:`~casice.model.icing.StallTable` of
 ``casice/icing.py``) is a tensor-product cubic whose knots are a subset of its grid, so between
 neighbouring grid points it is one bicubic polynomial. :func:`fit_table_patch` samples the
 bspline at 4 x 4 Chebyshev points inside every grid cell and solves for that polynomial in the
@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..icing import StallTable
-from ..symbolic_model import Model
+from ..model.icing import StallTable
+from ..model.symbolic_model import Model
 from .options import CodegenError
 from .templates import render
 

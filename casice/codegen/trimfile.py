@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from ..fileio import atomic_write_text
-from ..simulate import SIM_STATE_NAMES
-from ..symbolic_model import INPUT_NAMES, PARAM_NAMES
+from ..io.fileio import atomic_write_text
+from ..model.symbolic_model import INPUT_NAMES, PARAM_NAMES
+from ..simulation.simulate import SIM_STATE_NAMES
 from .options import CodegenError
 
 __all__ = ["read_trim_point", "write_trim_point"]

@@ -76,9 +76,9 @@ def _run(args: argparse.Namespace) -> int:
     cl = layout = None
     if args.scenario is not None:
         from ..codegen import ScenarioLayout
-        from ..scenarios import ScenarioError, load_scenario
-        from ..simulate import build_closed_loop, model_for_scenario
-        from ..trim import TrimError
+        from ..simulation.scenarios import ScenarioError, load_scenario
+        from ..simulation.simulate import build_closed_loop, model_for_scenario
+        from ..trimming.api import TrimError
 
         try:
             sc = load_scenario(args.scenario)
@@ -111,7 +111,7 @@ def _run(args: argparse.Namespace) -> int:
             Path(args.out) / "trim_point.txt", cl.z0[:13], cl.u_trim, cl.p,
             key=res.model_hash, comment=f"{model.describe()}; start of scenario {layout.name}")
     elif not args.no_trim:
-        from ..trim import trim
+        from ..trimming.api import trim
 
         tr = trim(model, args.altitude, args.speed, args.ice_time)
         trim_path = write_trim_point(

@@ -11,17 +11,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..aircraft import RANGES as AIRCRAFT_RANGES
-from ..atmosphere import H_MAX_M
-from ..fileio import (
+from ..io.fileio import (
     OutputFolderError,
     atomic_write_text,
     check_writable_dir,
     check_writable_file,
     json_ready,
 )
-from ..scenarios import DT_MAX_S, MAX_STEPS
-from ..tomlio import Range, show
+from ..io.tomlio import Range, show
+from ..model.aircraft import RANGES as AIRCRAFT_RANGES
+from ..model.atmosphere import H_MAX_M
+from ..simulation.scenarios import DT_MAX_S, MAX_STEPS
 
 __all__ = [
     "MAX_GRID_POINTS",
@@ -424,7 +424,7 @@ def parse_ice_times(args: argparse.Namespace) -> list[float]:
 def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     """Check, before any work, that files can be written into the folder ``path``.
 
-    :func:`casice.fileio.check_writable_dir` with the option in the message; nothing is
+    :func:`casice.io.fileio.check_writable_dir` with the option in the message; nothing is
     created or left behind.
 
     Parameters
@@ -454,7 +454,7 @@ def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
 def check_out_file(path: str | os.PathLike[str], option: str = "--out") -> Path:
     """Check, before any work, that the file ``path`` can be written.
 
-    :func:`casice.fileio.check_writable_file` with the option in the message: an empty path,
+    :func:`casice.io.fileio.check_writable_file` with the option in the message: an empty path,
     a folder, a device (``/dev/null``), a named pipe, a symbolic link to nothing or an
     unwritable folder is refused; nothing is created.
 
@@ -471,7 +471,7 @@ def check_out_file(path: str | os.PathLike[str], option: str = "--out") -> Path:
 
 def build_model_from_args(args: argparse.Namespace):
     """The model selected by the model options."""
-    from ..symbolic_model import build_model
+    from ..model.symbolic_model import build_model
 
     return build_model(args.aircraft, icing=args.icing, control_icing=not args.no_control_icing,
                        icing_model=args.icing_model,

@@ -45,7 +45,7 @@ def add_dist_options(p: argparse.ArgumentParser, default_out: str) -> None:
 
 
 def dist_kwargs(args: argparse.Namespace, announce: bool = False) -> dict[str, Any]:
-    """Keyword arguments of :func:`casice.distributed.run_sweep` from the options.
+    """Keyword arguments of :func:`casice.analysis.distributed.run_sweep` from the options.
 
     Without Dask and without ``--workers``/``--scheduler`` the run is serial (``workers=0``);
     ``announce`` says so on stderr (when the run starts, not when the options are checked).

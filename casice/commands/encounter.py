@@ -49,8 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _weather(args: argparse.Namespace):
-    from ..icing_encounter import point_weather
-    from ..weather import WeatherDataError, load_weather
+    from ..analysis.icing_encounter import point_weather
+    from ..model.weather import WeatherDataError, load_weather
 
     point = [args.lwc, args.mvd, args.sat]
     if args.weather is not None:
@@ -73,7 +73,7 @@ def _fmt(v: float | None, unit: str, never: str = "never") -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..icing_encounter import weather_encounter
+    from ..analysis.icing_encounter import weather_encounter
 
     wx = _weather(args)
     model = build_model_from_args(args)

@@ -25,7 +25,7 @@ from .common import (
 
 __all__ = ["parse_axis", "register", "validate"]
 
-#: Command-line option -> grid axis of :func:`casice.trim_grid.trim_grid`.
+#: Command-line option -> grid axis of :func:`casice.trimming.grid.trim_grid`.
 _AXIS_OPTIONS: dict[str, str] = {
     "ice_times": "t_ice_min", "speeds": "speed_m_s", "altitudes": "altitude_m",
     "masses": "mass_kg", "banks": "bank_deg", "gammas": "gamma_deg",
@@ -190,7 +190,7 @@ class _Bar:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..trim_grid import trim_grid
+    from ..trimming.grid import trim_grid
 
     grid = validate(args)
     model = build_model_from_args(args)
@@ -220,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
         for f in files:
             print(f"  wrote {f}")
     if not g.complete:
-        from .. import interrupt
+        from ..util import interrupt
 
         code = interrupt.exit_status()  # 130 Ctrl-C, 143 SIGTERM
         word = "terminated" if code == 143 else "interrupted"

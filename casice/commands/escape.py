@@ -22,7 +22,7 @@ __all__ = ["register", "table_markdown", "validate"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..escape import OBJECTIVES, EscapeRequest
+    from ..simulation.escape import OBJECTIVES, EscapeRequest
 
     d = EscapeRequest()
     p = sub.add_parser("escape", help="optimal escape from the icing band (IPOPT) compared with "
@@ -80,13 +80,14 @@ def validate(args: argparse.Namespace) -> None:
     ------
     CliError
         ``--out`` cannot be written, the horizon is not a whole number of nodes, holds
-        fewer than 2 or more than :data:`casice.escape.MAX_NODES` of them, or is shorter than
-        the :data:`casice.escape.MIN_FREE_HORIZON_S` a climb or min-ice escape needs.
-    casice.scenarios.ScenarioError
+        fewer than 2 or more than :data:`casice.simulation.escape.MAX_NODES` of them, or is shorter
+        than
+        the :data:`casice.simulation.escape.MIN_FREE_HORIZON_S` a climb or min-ice escape needs.
+    casice.simulation.scenarios.ScenarioError
         ``--scenario`` cannot be loaded.
     """
-    from ..escape import MAX_NODES, MIN_FREE_HORIZON_S
-    from ..scenarios import load_scenario
+    from ..simulation.escape import MAX_NODES, MIN_FREE_HORIZON_S
+    from ..simulation.scenarios import load_scenario
 
     n = args.horizon / args.node
     if abs(n - round(n)) > 1e-9 * max(1.0, n):
@@ -145,14 +146,14 @@ def _jsonable(v: object) -> object:
 def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..escape import (
-        EscapeError,
-        EscapeRequest,
-        comparison_rows,
-        constraint_violations,
-        escape_start,
-        solve_escape,
-    )
+    from ..simulation.escape import (
+            EscapeError,
+            EscapeRequest,
+            comparison_rows,
+            constraint_violations,
+            escape_start,
+            solve_escape,
+        )
 
     validate(args)
     req = EscapeRequest(objective=args.objective, horizon_s=args.horizon, node_s=args.node,

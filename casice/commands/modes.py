@@ -22,8 +22,8 @@ __all__ = ["mode_points", "modes_study_from_args", "register", "run", "validate"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..hq import CATEGORIES, CLASSES, FLIGHT_PHASES
-    from ..trim import DEFAULT_FALLBACK, FALLBACKS
+    from ..hq.grading import CATEGORIES, CLASSES, FLIGHT_PHASES
+    from ..trimming.api import DEFAULT_FALLBACK, FALLBACKS
 
     p = sub.add_parser("modes", help="modes and MIL-F-8785C levels at one or several ice times",
                        description="Trim, linearize exactly (CasADi AD) and grade the short "
@@ -57,9 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def modes_study_from_args(args: argparse.Namespace, model: Any = None) -> Any:
-    """The :class:`~casice.modes_study.ModalStudy` the arguments ask for."""
-    from ..modes_study import modes_vs_ice
-    from ..trim import DEFAULT_FALLBACK
+    """The :class:`~casice.analysis.modes_study.ModalStudy` the arguments ask for."""
+    from ..analysis.modes_study import modes_vs_ice
+    from ..trimming.api import DEFAULT_FALLBACK
 
     model = model or build_model_from_args(args)
     h, V = condition_defaults(model, args)
@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     validate(args)
     if args.attribution:
         return attribution_report(args)
-    from ..modes_study import exposure_windows, window_sentence
+    from ..analysis.modes_study import exposure_windows, window_sentence
 
     model = build_model_from_args(args)
     study = modes_study_from_args(args, model)
@@ -174,8 +174,8 @@ def attribution_report(args: argparse.Namespace) -> int:
     """
     from pathlib import Path
 
-    from ..attribution import DEFAULT_ICE_TIMES_MIN, attribute
-    from ..fileio import atomic_write_text
+    from ..analysis.attribution import DEFAULT_ICE_TIMES_MIN, attribute
+    from ..io.fileio import atomic_write_text
     from .common import (
         CliError,
         build_model_from_args,

@@ -102,10 +102,10 @@ def validate(args: argparse.Namespace) -> None:
     CliError
         Neither or both of SCENARIO and ``--interactive``, a model option with a SCENARIO, or
         a ``--cache-dir`` that cannot be written.
-    casice.scenarios.ScenarioError
+    casice.simulation.scenarios.ScenarioError
         A scenario that cannot be loaded.
     """
-    from ..scenarios import load_scenario
+    from ..simulation.scenarios import load_scenario
 
     live = bool(getattr(args, "controls", None) is not None or getattr(args, "trigger", None)
                 or getattr(args, "commands", False) or getattr(args, "record", None) is not None)
@@ -134,9 +134,9 @@ def validate(args: argparse.Namespace) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ..codegen import CodegenError
-    from ..fgnet import FgFdmSender
-    from ..realtime import run_plant_realtime, run_scenario_realtime
-    from ..scenarios import ScenarioError
+    from ..codegen.fgnet import FgFdmSender
+    from ..codegen.realtime import run_plant_realtime, run_scenario_realtime
+    from ..simulation.scenarios import ScenarioError
 
     validate(args)  # before anything runs, live or not
     live = (args.controls is not None or args.trigger or args.commands
@@ -205,8 +205,8 @@ def _check_trigger_overlap(scenario: str, triggers: dict[str, float]) -> None:
     time (one of them would be ignored)."""
     if len(triggers) < 2:
         return
-    from ..abnormal import failure_overlap
-    from ..scenarios import load_scenario
+    from ..simulation.abnormal import failure_overlap
+    from ..simulation.scenarios import load_scenario
 
     fails = {f.label: f for f in load_scenario(scenario).ext.failures}
     named = [(n, t) for n, t in triggers.items() if n in fails]  # unknown names: run's error
@@ -224,9 +224,9 @@ def _run_live(args: argparse.Namespace) -> int:
     import threading
 
     from ..codegen import CodegenError
-    from ..fgnet import FgCtrlsReceiver, FgFdmSender
-    from ..realtime import run_piloted_realtime, write_pilot_log
-    from ..scenarios import ScenarioError
+    from ..codegen.fgnet import FgCtrlsReceiver, FgFdmSender
+    from ..codegen.realtime import run_piloted_realtime, write_pilot_log
+    from ..simulation.scenarios import ScenarioError
 
     if args.interactive:
         raise CliError("--interactive flies a scripted pilot; the live-pilot options need a "

@@ -12,7 +12,7 @@ __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..hq import CATEGORIES, CLASSES
+    from ..hq.grading import CATEGORIES, CLASSES
 
     p = sub.add_parser("report", help="the whole icing study as a report (HTML, Markdown, CSV)")
     add_model_options(p)

@@ -11,13 +11,13 @@ from typing import TYPE_CHECKING, Any
 from .common import CliError, atomic_write_text, check_out_dir, print_json
 
 if TYPE_CHECKING:
-    from ..simulate import SimSummary
+    from ..simulation.simulate import SimSummary
 
 __all__ = ["check_pilot_log", "register", "validate"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..hq import CATEGORIES, CLASSES
+    from ..hq.grading import CATEGORIES, CLASSES
 
     p = sub.add_parser("simulate", help="nonlinear simulation of flight scenarios under icing")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
@@ -74,17 +74,17 @@ def validate(args: argparse.Namespace) -> list:
 
     Returns
     -------
-    list of casice.scenarios.Scenario
+    list of casice.simulation.scenarios.Scenario
         The scenarios (none with ``--list``).
 
     Raises
     ------
     CliError
         No SCENARIO, SCENARIO with ``--list``, or an output folder that cannot be written.
-    casice.scenarios.ScenarioError
+    casice.simulation.scenarios.ScenarioError
         A scenario that cannot be loaded (one line naming the file and key).
     """
-    from ..scenarios import load_scenario
+    from ..simulation.scenarios import load_scenario
 
     if args.list:
         if args.scenarios:
@@ -103,8 +103,9 @@ def check_pilot_log(args: argparse.Namespace, scs: list) -> tuple[Any, float | N
 
     The log is replayed at its own times: its step (the live run's) and its number of rows.
     A step other than the scenario's is said in one line; a log longer than the scenario, a
-    step beyond the scenario limit (:data:`casice.scenarios.DT_MAX_S`) or times that are not
-    ``k * dt`` (:func:`casice.realtime.read_pilot_log`) are refused.
+    step beyond the scenario limit (:data:`casice.simulation.scenarios.DT_MAX_S`) or times that are
+    not
+    ``k * dt`` (:func:`casice.codegen.realtime.read_pilot_log`) are refused.
 
     Returns
     -------
@@ -118,8 +119,8 @@ def check_pilot_log(args: argparse.Namespace, scs: list) -> tuple[Any, float | N
     """
     if args.pilot_log is None:
         return None, None
-    from ..realtime import read_pilot_log
-    from ..scenarios import DT_MAX_S
+    from ..codegen.realtime import read_pilot_log
+    from ..simulation.scenarios import DT_MAX_S
 
     if len(scs) != 1:
         raise CliError("--pilot-log replays on exactly one SCENARIO")
@@ -148,9 +149,9 @@ def check_pilot_log(args: argparse.Namespace, scs: list) -> tuple[Any, float | N
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..scenarios import available_scenarios, load_scenario
-    from ..simulate import modal_history_csv, model_for_scenario, simulate
-    from ..trim import TrimError
+    from ..simulation.scenarios import available_scenarios, load_scenario
+    from ..simulation.simulate import modal_history_csv, model_for_scenario, simulate
+    from ..trimming.api import TrimError
 
     scs = validate(args)
     if args.list:

@@ -67,16 +67,16 @@ def validate(args: argparse.Namespace) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..distributed import (
-        MODES_GRID_COLUMNS,
-        SCENARIO_COLUMNS,
-        DistributedError,
-        ModelSpec,
-        ModesGridKernel,
-        ScenarioKernel,
-        modes_grid_items,
-        run_sweep,
-    )
+    from ..analysis.distributed import (
+            MODES_GRID_COLUMNS,
+            SCENARIO_COLUMNS,
+            DistributedError,
+            ModelSpec,
+            ModesGridKernel,
+            ScenarioKernel,
+            modes_grid_items,
+            run_sweep,
+        )
 
     validate(args)
     out = Path(args.out)

@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def trim_points(args: argparse.Namespace, model=None, progress=None) -> list[dict]:
     """The per-point dicts of ``casice trim --json`` (also used by the report)."""
-    from ..trim import TrimError, trim_sweep
+    from ..trimming.api import TrimError, trim_sweep
 
     model = model or build_model_from_args(args)
     h, V = condition_defaults(model, args)

@@ -54,8 +54,8 @@ def validate(args: argparse.Namespace) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..distributed import DistributedError, ModelSpec
-    from ..uq import load_uq_config, run_uq
+    from ..analysis.distributed import DistributedError, ModelSpec
+    from ..analysis.uq import load_uq_config, run_uq
 
     validate(args)
     cfg = load_uq_config(args.config)

@@ -19,7 +19,7 @@ from typing import Any
 
 from dash import Dash, Input, Output, State, ctx, dcc, html, no_update
 
-from ..scenarios import available_scenarios, load_scenario, parse_scenario
+from ..simulation.scenarios import available_scenarios, load_scenario, parse_scenario
 from .config import (
     ALTITUDE_RANGE_M,
     CHANNEL_CHOICES,
@@ -133,8 +133,8 @@ def _field(label: str, comp: Any, hint: str = "") -> html.Div:
 
 
 def _setup(registry: AircraftRegistry) -> html.Div:
-    from ..hq import CATEGORIES, CLASSES
-    from ..icing import available_icing_models
+    from ..hq.grading import CATEGORIES, CLASSES
+    from ..model.icing import available_icing_models
 
     chan_labels = {"lift": "lift", "drag": "drag", "moment": "pitching moment",
                    "lateral": "lateral-directional"}
@@ -617,7 +617,7 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
             fields = fly_fields(pi, amp, start, idur, dur, opts)
             sc, text, note = fly_scenario(cfg, t, fields)
             if note is not None:
-                from ..simulate import model_for_scenario
+                from ..simulation.simulate import model_for_scenario
 
                 model = model_for_scenario(sc)
                 lock = None

@@ -46,8 +46,8 @@ class ConfigError(ValueError):
 
 
 def preset_for(channels: frozenset[str]) -> str | None:
-    """The :data:`casice.icing.PRESETS` name switching on exactly these channels, or None."""
-    from ..icing import PRESETS
+    """The :data:`casice.model.icing.PRESETS` name switching on exactly these channels, or None."""
+    from ..model.icing import PRESETS
 
     for name, chans in PRESETS.items():
         if chans == channels:
@@ -135,7 +135,8 @@ class ExploreConfig:
         return hashlib.sha1(repr(self.key()).encode()).hexdigest()[:12]
 
     def trim_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of :meth:`casice.trim.Trimmer.solve` besides the positional four."""
+        """Keyword arguments of :meth:`casice.trimming.api.Trimmer.solve` besides the positional
+        four."""
         kw: dict[str, Any] = {}
         if self.maneuver == "climb":
             kw["gamma_deg"] = self.gamma_deg
@@ -212,8 +213,8 @@ def parse_config(data: Mapping[str, Any] | None, aircraft_keys: Sequence[str]) -
     ConfigError
         One line naming the field and the bad value.
     """
-    from ..hq import CATEGORIES, CLASSES
-    from ..icing import available_icing_models
+    from ..hq.grading import CATEGORIES, CLASSES
+    from ..model.icing import available_icing_models
 
     if data is None:
         data = {}
@@ -259,7 +260,7 @@ def parse_config(data: Mapping[str, Any] | None, aircraft_keys: Sequence[str]) -
 def _fallbacks() -> tuple[str, ...]:
     """The fallback trims this casice offers ("none" only before it had them)."""
     try:
-        from ..trim import FALLBACKS
+        from ..trimming.api import FALLBACKS
     except ImportError:
         return ("none",)
     return tuple(FALLBACKS)

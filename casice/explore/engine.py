@@ -115,7 +115,7 @@ class AircraftRegistry:
     """
 
     def __init__(self, files: Sequence[str | Path] = ()):
-        from ..aircraft import available_aircraft, load_aircraft
+        from ..model.aircraft import available_aircraft, load_aircraft
 
         self._source: dict[str, str] = {}
         self._label: dict[str, str] = {}
@@ -160,7 +160,7 @@ def build_channel_model(aircraft: str, channels: frozenset[str], control_icing: 
     "untick drag") copies the icing model of the ``all`` preset, with its stall tables, and
     switches the chosen channels on; a channel that is off sees t = 0 (exactly clean).
     """
-    from ..symbolic_model import Model, build_model
+    from ..model.symbolic_model import Model, build_model
     from .config import preset_for
 
     preset = preset_for(frozenset(channels))
@@ -295,9 +295,9 @@ class AeroCurves:
 def _modal_point_fn() -> Callable[..., Any]:
     """``modal_point`` from wherever this version of casice keeps it."""
     try:
-        from ..modes_study import modal_point  # type: ignore[attr-defined]
+        from ..analysis.modes_study import modal_point  # type: ignore[attr-defined]
     except ImportError:
-        from ..linearize import modal_point
+        from ..linear.linearize import modal_point
     return modal_point
 
 
@@ -326,8 +326,8 @@ class Engine:
         """The model of a configuration (built once per aircraft/icing/channel choice)."""
 
         def build() -> ModelEntry:
-            from ..linearize import Linearizer
-            from ..trim import Trimmer
+            from ..linear.linearize import Linearizer
+            from ..trimming.api import Trimmer
 
             m = build_channel_model(self.registry.source(cfg.aircraft), cfg.channel_set,
                                     cfg.control_icing, cfg.icing_model)
@@ -338,10 +338,10 @@ class Engine:
     # -- trajectory --------------------------------------------------------------------------
     def _trims(self, cfg: ExploreConfig) -> tuple[np.ndarray, list[Any], list[Any], Any]:
         """Requested trims over the grid, the fallback trims where they are lost (or None),
-        and the loss of trim (:func:`casice.trim.max_exposure`)."""
+        and the loss of trim (:func:`casice.trimming.api.max_exposure`)."""
 
         def compute() -> tuple[np.ndarray, list[Any], list[Any], Any]:
-            from ..trim import TrimError, max_exposure, trim_sweep
+            from ..trimming.api import TrimError, max_exposure, trim_sweep
 
             e = self.model_entry(cfg)
             grid = ice_grid(e.model.t_model_max_min)
@@ -374,7 +374,7 @@ class Engine:
         """Trims, modes and grading over the ice grid, and the loss of trim (cached)."""
 
         def compute() -> Trajectory:
-            from ..trim import TrimError
+            from ..trimming.api import TrimError
 
             grid, res, fbs, exp = self._trims(cfg)
             e = self.model_entry(cfg)
@@ -429,11 +429,11 @@ class Engine:
         """Level-flight speed range vs ice time at the configuration's altitude (cached).
 
         Every :data:`ENVELOPE_STEP_MIN` over the model's range, with a 10 m/s speed grid
-        (:func:`casice.envelope.speed_envelope`); a few seconds per configuration.
+        (:func:`casice.trimming.envelope.speed_envelope`); a few seconds per configuration.
         """
 
         def compute() -> list[Any]:
-            from ..envelope import speed_envelope
+            from ..trimming.envelope import speed_envelope
 
             e = self.model_entry(cfg)
             ts = ice_grid(e.model.t_model_max_min, ENVELOPE_STEP_MIN)

@@ -1,7 +1,9 @@
 """The Fly panel: pilot inputs as scenarios, their TOML export, and the runs it plots.
 
-A Fly run is a :class:`casice.scenarios.Scenario` built from the current configuration and
-the chosen pilot input, parsed by :func:`casice.scenarios.parse_scenario` from the same dict
+A Fly run is a :class:`casice.simulation.scenarios.Scenario` built from the current configuration
+and
+the chosen pilot input, parsed by :func:`casice.simulation.scenarios.parse_scenario` from the same
+dict
 that :func:`scenario_toml` writes; so ``casice simulate exported.toml`` runs exactly what the
 page plotted.
 """
@@ -102,7 +104,7 @@ def _num(d: dict[str, Any], k: str, default: float, lo: float, hi: float, label:
 
 def parse_fly_request(d: dict[str, Any] | None) -> FlyRequest:
     """Validate the Fly panel's fields (server side)."""
-    from ..scenarios import available_scenarios
+    from ..simulation.scenarios import available_scenarios
 
     d = d or {}
     pi = d.get("pilot_input", "elevator_doublet")
@@ -238,8 +240,8 @@ def run_fly(model: Any, scenario: Any, *, jit: bool = False) -> tuple[Any, Any, 
     (iced, clean, iced_error, clean_error)
         Results, or None with the initial trim's error message.
     """
-    from ..simulate import simulate
-    from ..trim import TrimError
+    from ..simulation.simulate import simulate
+    from ..trimming.api import TrimError
 
     clean_sc = replace(scenario, initial=replace(scenario.initial, t_ice_min=0.0),
                        ice_counter="frozen", name=f"{scenario.name}_clean")

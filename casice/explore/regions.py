@@ -1,9 +1,10 @@
 """MIL-F-8785C Level regions of the s-plane and of the CAP chart, computed from the criteria.
 
 The Level a pole would get is evaluated on a grid with the same rules as
-:func:`casice.hq.grade` (per requirement the first Level whose limits all hold, else 4; per mode
-the worst requirement), vectorised, from the public limits :func:`casice.hq.level_limits`.
-The tests compare these grids with :func:`casice.hq.grade` at sampled poles.
+:func:`casice.hq.grading.grade` (per requirement the first Level whose limits all hold, else 4; per
+mode
+the worst requirement), vectorised, from the public limits :func:`casice.hq.grading.level_limits`.
+The tests compare these grids with :func:`casice.hq.grading.grade` at sampled poles.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ _LN2 = math.log(2.0)
 
 @cache
 def level_limits(aircraft_class: str, category: str) -> dict[int, Any]:
-    """The :class:`casice.hq.LevelLimits` of Levels 1, 2 and 3 for a class and category."""
-    from ..hq import level_limits as hq_level_limits
+    """The :class:`casice.hq.grading.LevelLimits` of Levels 1, 2 and 3 for a class and category."""
+    from ..hq.grading import level_limits as hq_level_limits
 
     return {lv: hq_level_limits(aircraft_class, category, lv) for lv in (1, 2, 3)}
 
@@ -73,7 +74,7 @@ def mode_level_grid(mode: str, sigma: np.ndarray, omega: np.ndarray, aircraft_cl
         MIL-F-8785C class and category.
     n_alpha
         Load-factor sensitivity [g/rad] for the short-period CAP and n/alpha limits (without it
-        they are not applied, as :func:`casice.hq.grade` skips them).
+        they are not applied, as :func:`casice.hq.grading.grade` skips them).
     phi_beta
         Dutch-roll |phi/beta| for the raised zeta*wn minimum.
 
@@ -143,7 +144,7 @@ def cap_level_grid(n_alpha: np.ndarray, wn: np.ndarray, aircraft_class: str,
     """Level (1-4) of the short period's frequency requirements on an (n/alpha, wn_sp) grid.
 
     The CAP limits (lines of constant wn^2/(n/alpha)) and the wn and n/alpha floors, as
-    :func:`casice.hq.grade` applies them; the damping requirement is not part of the chart.
+    :func:`casice.hq.grading.grade` applies them; the damping requirement is not part of the chart.
     """
     lim = level_limits(aircraft_class, category)
     na, w = np.broadcast_arrays(np.asarray(n_alpha, float), np.asarray(wn, float))

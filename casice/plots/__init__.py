@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ..fileio import atomic_write_bytes  # noqa: E402
+from ..io.fileio import atomic_write_bytes  # noqa: E402
 
 __all__ = ["CLEAN_ICED_COLORS", "png_bytes", "save_figure"]
 
@@ -50,7 +50,7 @@ def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 120) -> Path:
     fig
         The figure (closed afterwards, also on error).
     path
-        Destination ``.png``; written through :func:`casice.fileio.atomic_write_bytes`.
+        Destination ``.png``; written through :func:`casice.io.fileio.atomic_write_bytes`.
     dpi
         Resolution [dots per inch].
 

@@ -1,4 +1,5 @@
-"""Figures of the disturbance and abnormal-condition runs (:mod:`casice.abnormal_study`)."""
+"""Figures of the disturbance and abnormal-condition runs
+(:mod:`casice.analysis.abnormal_study`)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ __all__ = ["fig_failures", "fig_turbulence_pair"]
 
 def fig_turbulence_pair(clean: Any, iced: Any) -> plt.Figure:
     """Load factor, angle of attack against the stall angle, altitude and throttle of the same
-    turbulence flown clean and iced (two :class:`casice.simulate.SimResult`)."""
+    turbulence flown clean and iced (two :class:`casice.simulation.simulate.SimResult`)."""
     d = np.degrees
     fig, axs = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
     for res, col, lab in ((clean, CLEAN_ICED_COLORS[1], "clean"),

@@ -8,7 +8,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Patch
 
-from ..attribution import CHANNELS, EVALUATION_POINTS, PLOT_QUANTITIES, QUANTITIES, AttributionStudy
+from ..analysis.attribution import (
+    CHANNELS,
+    EVALUATION_POINTS,
+    PLOT_QUANTITIES,
+    QUANTITIES,
+    AttributionStudy,
+)
 from . import CLEAN_ICED_COLORS
 
 __all__ = ["GROUPS", "fig_attribution"]

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..symbolic_model import Model
+from ..model.symbolic_model import Model
 from . import CLEAN_ICED_COLORS
 
 __all__ = ["fig_factors_vs_time", "fig_lift_drag_curves", "fig_stall_tables", "aero_curves"]

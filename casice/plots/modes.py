@@ -8,8 +8,8 @@ from collections.abc import Callable, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..hq import LevelLimits, dutch_roll_zeta_min, level_limits
-from ..modes_study import ModalPoint, ModalStudy, fallback_label
+from ..analysis.modes_study import ModalPoint, ModalStudy, fallback_label
+from ..hq.grading import LevelLimits, dutch_roll_zeta_min, level_limits
 from . import CLEAN_ICED_COLORS
 
 __all__ = ["MODE_FIGURES", "fig_cap_chart", "fig_modal_vs_ice", "fig_online_vs_trim"]
@@ -67,7 +67,8 @@ def _dutch_roll_zeta_min(limits: LevelLimits, pt: ModalPoint) -> float:
 
 def _bounds(key: str, pts: list[ModalPoint], cls: str, cat: str,
             flight_phase: str | None = None) -> list[tuple[int, str, np.ndarray]]:
-    """(level, 'min'|'max', bound per point) for a figure, from :func:`casice.hq.level_limits`."""
+    """(level, 'min'|'max', bound per point) for a figure, from
+    :func:`casice.hq.grading.level_limits`."""
     n = len(pts)
     out: list[tuple[int, str, np.ndarray]] = []
 
@@ -103,12 +104,12 @@ def fig_modal_vs_ice(study: ModalStudy, key: str, title: str = "") -> plt.Figure
     """One modal parameter vs ice time with the Level 1/2/3 boundaries of the study's class.
 
     Points of the requested trim are drawn as a line with dots, fallback points (past the loss
-    of trim, :attr:`casice.modes_study.ModalPoint.trim_kind`) with hollow squares.
+    of trim, :attr:`casice.analysis.modes_study.ModalPoint.trim_kind`) with hollow squares.
 
     Parameters
     ----------
     study
-        Result of :func:`casice.modes_study.modes_vs_ice`.
+        Result of :func:`casice.analysis.modes_study.modes_vs_ice`.
     key
         One of :data:`MODE_FIGURES`.
     title

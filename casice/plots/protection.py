@@ -22,7 +22,7 @@ def _finite(v: np.ndarray) -> np.ndarray:
 
 
 def fig_margins(res: Any, title: str = "") -> plt.Figure:
-    """The live envelope margins of one run (:attr:`casice.simulate.SimResult.margins`).
+    """The live envelope margins of one run (:attr:`casice.simulation.simulate.SimResult.margins`).
 
     Panels: speed against the level-flight range, stall speed and best speed; angle of attack
     against the iced stall angle; the largest level-turn bank and load factor at the flown
@@ -136,7 +136,8 @@ def fig_protection_compare(results: Mapping[str, Any], margin_deg: float | None 
 
 
 def fig_escape(runs: Sequence[Any], band: tuple[float, float], title: str = "") -> plt.Figure:
-    """Escape strategies overlaid (:class:`casice.escape.EscapeRun`): altitude with the icing
+    """Escape strategies overlaid (:class:`casice.simulation.escape.EscapeRun`): altitude with the
+    icing
     band, speed, angle of attack against the iced stall angle, and the ice counter."""
     fig, axs = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
     for i, r in enumerate(runs):

@@ -7,8 +7,8 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..hq import level_limits
-from ..small_perturbation import EXACT, MethodComparison
+from ..hq.grading import level_limits
+from ..linear.small_perturbation import EXACT, MethodComparison
 
 __all__ = ["fig_methods_vs_ice"]
 
@@ -48,7 +48,7 @@ def fig_methods_vs_ice(cmp: MethodComparison, title: str = "",
     Parameters
     ----------
     cmp
-        Result of :func:`casice.small_perturbation.compare_methods`.
+        Result of :func:`casice.linear.small_perturbation.compare_methods`.
     title
         Figure title (e.g. the model description).
     methods

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..envelope import EnvelopePoint, TrimTable
+from ..trimming.envelope import EnvelopePoint, TrimTable
 from . import CLEAN_ICED_COLORS
 
 __all__ = ["fig_required_throttle", "fig_speed_envelope", "fig_trim_vs_ice"]

@@ -1,4 +1,4 @@
-"""Figures of the uncertainty study (:mod:`casice.uq`)."""
+"""Figures of the uncertainty study (:mod:`casice.analysis.uq`)."""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def fig_loss_time(res: Any) -> plt.Figure:
 
 def fig_levels(res: Any) -> plt.Figure:
     """P(Level 1/2/3/4) of each mode against ice time, stacked."""
-    from ..uq import LEVEL_MODES
+    from ..analysis.uq import LEVEL_MODES
 
     t = res.times
     fig, axs = plt.subplots(1, len(LEVEL_MODES), figsize=(15, 3.6), sharey=True)
@@ -91,7 +91,7 @@ def fig_levels(res: Any) -> plt.Figure:
 
 def fig_bands(res: Any) -> plt.Figure:
     """5-95 % and 25-75 % bands and the median of every modal parameter, nominal dashed."""
-    from ..uq import _GQ
+    from ..analysis.uq import _GQ
 
     t = res.times
     fig, axs = plt.subplots(3, 4, figsize=(15, 9.5))
@@ -120,7 +120,7 @@ def fig_bands(res: Any) -> plt.Figure:
 
 def fig_sobol(res: Any) -> plt.Figure:
     """First-order and total Sobol indices of each scalar output, with 95 % intervals."""
-    from ..uq import scalar_outputs
+    from ..analysis.uq import scalar_outputs
 
     labels = {k: f"{lab} [{unit}]" for k, lab, unit in scalar_outputs(res.config.sobol_times_min)}
     outs = list(res.sobol)

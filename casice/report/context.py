@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..fileio import atomic_write_bytes, atomic_write_text, write_csv
-from ..symbolic_model import Model
+from ..io.fileio import atomic_write_bytes, atomic_write_text, write_csv
+from ..model.symbolic_model import Model
 from .document import Section
 
 __all__ = ["ReportContext", "Stage", "StageSkipped"]

@@ -19,7 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..fileio import json_ready
+from ..io.fileio import json_ready
 
 __all__ = [
     "ANTONYMS",
@@ -794,7 +794,8 @@ def windows(windows: Sequence[Mapping[str, Any]], subject: str = "the analysis")
     Parameters
     ----------
     windows
-        Records of :class:`casice.modes_study.Window` (``part``, ``label``, ``t_start_min``,
+        Records of :class:`casice.analysis.modes_study.Window` (``part``, ``label``,
+        ``t_start_min``,
         ``t_end_min``, ``end_reason``, ``gamma_deg_range``, ``n_points``), in order.
     subject
         What covers the windows ("the analysis", "the level_flight_icing run").
@@ -805,7 +806,7 @@ def windows(windows: Sequence[Mapping[str, Any]], subject: str = "the analysis")
         E.g. "The analysis covers level flight 0-3.14 min; full-throttle descent to 10 min
         (flight-path angle -0.96 to -5.13 deg); online to the stall at 4.9 min."
     """
-    from ..modes_study import Window, window_sentence
+    from ..analysis.modes_study import Window, window_sentence
 
     ws = [Window(w["part"], w["label"], float(w["t_start_min"]), float(w["t_end_min"]),
                  w.get("end_reason"),
@@ -1014,8 +1015,8 @@ def agrees_level_flight(t_saturated_ice_min: float | None, altitude_lost_m: floa
 #: Generator of each sentence kind (:attr:`Sentence.kind`).
 def encounter(numbers: Mapping[str, Any], index: int) -> Sentence:
     """Sentence ``index`` of the "During the encounter" section, made from the section's
-    numbers (:func:`casice.encounter.sentences_from`: margins, protection runs, escape)."""
-    from ..encounter import sentences_from
+    numbers (:func:`casice.analysis.encounter.sentences_from`: margins, protection runs, escape)."""
+    from ..analysis.encounter import sentences_from
 
     return _sentence("encounter", sentences_from(dict(numbers))[index], False,
                      numbers=numbers, index=index)
@@ -1023,8 +1024,8 @@ def encounter(numbers: Mapping[str, Any], index: int) -> Sentence:
 
 def abnormal(numbers: Mapping[str, Any], index: int) -> Sentence:
     """Sentence ``index`` of the abnormal-conditions section, made from its numbers
-    (:func:`casice.abnormal_study.sentences_from`: turbulence, jam, engine failure)."""
-    from ..abnormal_study import sentences_from
+    (:func:`casice.analysis.abnormal_study.sentences_from`: turbulence, jam, engine failure)."""
+    from ..analysis.abnormal_study import sentences_from
 
     return _sentence("abnormal", sentences_from(dict(numbers))[index], False,
                      numbers=numbers, index=index)
@@ -1032,8 +1033,9 @@ def abnormal(numbers: Mapping[str, Any], index: int) -> Sentence:
 
 def uncertainty(numbers: Mapping[str, Any], index: int) -> Sentence:
     """Sentence ``index`` of the uncertainty study's findings, made from its numbers
-    (:func:`casice.uq.sentences_from`: loss-of-trim spread, probabilities, Sobol indices)."""
-    from ..uq import sentences_from
+    (:func:`casice.analysis.uq.sentences_from`: loss-of-trim spread, probabilities, Sobol
+    indices)."""
+    from ..analysis.uq import sentences_from
 
     return _sentence("uncertainty", sentences_from(dict(numbers))[index], False,
                      numbers=numbers, index=index)

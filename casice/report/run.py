@@ -10,9 +10,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .. import interrupt
-from ..fileio import atomic_write_text, json_ready, recording, write_json
-from ..symbolic_model import Model
+from ..io.fileio import atomic_write_text, json_ready, recording, write_json
+from ..model.symbolic_model import Model
+from ..util import interrupt
 from .context import ReportContext, Stage, StageSkipped
 from .document import Section, render_html, render_markdown
 
@@ -143,7 +143,7 @@ def run_report(model: Model, out: str | Path, *, quick: bool = False,
     Every stage computes its results, then writes its data files, figures and section. A
     failing stage is reported in its section and the others still run; Ctrl-C during a stage
     stops the run, and the stages finished so far are written. Every file is written
-    atomically. (Under the command line's :mod:`casice.interrupt` handler the process ends
+    atomically. (Under the command line's :mod:`casice.util.interrupt` handler the process ends
     within its grace period after Ctrl-C, so the closing ``summary.json``, ``report.md`` and
     ``index.html`` of an interrupted run may be missing or the previous run's; the finished
     stages' files are on disk, and ``report.md`` is rewritten after every stage, so it always
@@ -177,8 +177,8 @@ def run_report(model: Model, out: str | Path, *, quick: bool = False,
         ``out`` cannot be written, or an unknown class or category.
     """
     from .. import __version__
-    from ..hq import CATEGORIES, CLASSES
-    from ..tables import markdown_table
+    from ..hq.grading import CATEGORIES, CLASSES
+    from ..io.tables import markdown_table
     from . import stages as stages_mod
     from .prose import grading_basis
 

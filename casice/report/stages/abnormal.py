@@ -1,5 +1,5 @@
 """Stage 13: abnormal conditions in icing — Dryden turbulence, an elevator jam and an engine
-failure (casice.abnormal_study, docs/disturbances.md)."""
+failure (casice.analysis.abnormal_study, docs/disturbances.md)."""
 
 from __future__ import annotations
 
@@ -28,15 +28,15 @@ _HDR = ("run", "outcome", "simulated [s]", "lowest speed [m/s]", "altitude lost 
 
 @dataclass(frozen=True)
 class AbnormalResult:
-    """The stage's :class:`casice.abnormal_study.AbnormalSection`."""
+    """The stage's :class:`casice.analysis.abnormal_study.AbnormalSection`."""
 
     section: Any
 
 
 def compute(ctx: ReportContext) -> AbnormalResult:
     """Fly the turbulence, jam and engine-failure scenarios with the report's model."""
-    from ...abnormal_study import abnormal_section
-    from ...trim import TrimError
+    from ...analysis.abnormal_study import abnormal_section
+    from ...trimming.api import TrimError
 
     try:
         sec = abnormal_section(ctx.figures_dir / "abnormal", model=ctx.model, log=ctx.log)
@@ -61,8 +61,8 @@ def _rows(sec: Any) -> list[dict[str, Any]]:
 
 def write(ctx: ReportContext, r: AbnormalResult, sec: Section) -> None:
     """The findings, the table of runs and the figures."""
-    from ...abnormal_study import section_numbers
-    from ...tables import markdown_table
+    from ...analysis.abnormal_study import section_numbers
+    from ...io.tables import markdown_table
 
     s = r.section
     numbers = section_numbers(s)

@@ -79,7 +79,7 @@ def _cd_at_cl(CL: np.ndarray, CD: np.ndarray, cl: float) -> float | None:
 
 def compute(ctx: ReportContext) -> AircraftResult:
     """Factors at the end of the icing data, aerodynamic curves clean vs iced, stall angle."""
-    from ...atmosphere import isa
+    from ...model.atmosphere import isa
     from ...plots.icing import aero_curves
 
     m = ctx.model
@@ -142,8 +142,8 @@ def sentences(ctx: ReportContext, r: AircraftResult) -> dict[str, Any]:
 
 def write(ctx: ReportContext, r: AircraftResult, sec: Section) -> None:
     """Aircraft summary, sources, factor and curve figures and their generated findings."""
+    from ...io.tables import markdown_table
     from ...plots.icing import fig_factors_vs_time, fig_lift_drag_curves, fig_stall_tables
-    from ...tables import markdown_table
 
     m = ctx.model
     ac = m.aircraft

@@ -21,7 +21,8 @@ KEY_QUANTITIES: tuple[str, ...] = (
 
 @dataclass(frozen=True)
 class AttributionStageResult:
-    """:class:`casice.attribution.AttributionStudy` at the default ice times (1, 3, 5 min)."""
+    """:class:`casice.analysis.attribution.AttributionStudy` at the default ice times (1, 3, 5
+    min)."""
 
     study: Any
 
@@ -33,7 +34,7 @@ class AttributionStageResult:
     def rows(self) -> list[dict[str, Any]]:
         """Key quantities at the last ice time: clean, iced, actual change, first order per
         channel (at the study's primary evaluation point) and the one-at-a-time interaction."""
-        from ...attribution import CHANNELS, QUANTITIES
+        from ...analysis.attribution import CHANNELS, QUANTITIES
 
         r = self.last
         q = {x.key: x for x in QUANTITIES}
@@ -49,7 +50,7 @@ class AttributionStageResult:
 
 def compute(ctx: ReportContext) -> AttributionStageResult:
     """Attribute the clean-to-iced change at 1, 3 and 5 min at the reference condition."""
-    from ...attribution import attribute
+    from ...analysis.attribution import attribute
 
     h, V = ctx.condition
     return AttributionStageResult(attribute(ctx.model, altitude_m=h, speed_m_s=V))
@@ -57,7 +58,7 @@ def compute(ctx: ReportContext) -> AttributionStageResult:
 
 def sentences(ctx: ReportContext, r: AttributionStageResult) -> dict[str, prose.Sentence]:
     """The dominant channel of each key quantity at the last ice time."""
-    from ...attribution import QUANTITIES
+    from ...analysis.attribution import QUANTITIES
 
     q = {x.key: x for x in QUANTITIES}
     last = r.last
@@ -69,9 +70,9 @@ def sentences(ctx: ReportContext, r: AttributionStageResult) -> dict[str, prose.
 def write(ctx: ReportContext, r: AttributionStageResult, sec: Section) -> None:
     """The condition, the dominant channels, a compact table, the bar chart, full tables in
     ``data/``."""
-    from ...attribution import CHANNELS
+    from ...analysis.attribution import CHANNELS
+    from ...io.tables import markdown_table
     from ...plots.attribution import fig_attribution
-    from ...tables import markdown_table
 
     s = sentences(ctx, r)
     last = r.last

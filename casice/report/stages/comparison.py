@@ -61,7 +61,7 @@ def compute(ctx: ReportContext) -> ComparisonResult:
 
 def write(ctx: ReportContext, r: ComparisonResult, sec: Section) -> None:
     """The comparison table."""
-    from ...tables import markdown_table
+    from ...io.tables import markdown_table
 
     sec.p("Point by point against the thesis's findings (which used 'all' channels with control "
           "icing). Differences are expected: casice flies the public "

@@ -18,7 +18,7 @@ class DerivativesResult:
 
     Attributes
     ----------
-    table : casice.derivatives.DerivativeTable
+    table : casice.linear.derivatives.DerivativeTable
     altitude_m, speed_m_s : float
         The trim condition [m], [m/s].
     direct_max_rel, direct_worst : float or None, str
@@ -47,8 +47,8 @@ def _rel(a: float, b: float) -> float:
 
 def compute(ctx: ReportContext) -> DerivativesResult:
     """Trim clean at the reference condition and tabulate the derivatives."""
-    from ...derivatives import derivative_table
-    from ...trim import trim
+    from ...linear.derivatives import derivative_table
+    from ...trimming.api import trim
 
     h, V = ctx.condition
     tab = derivative_table(ctx.model, trim(ctx.model, h, V, 0.0))

@@ -1,5 +1,5 @@
 """Stage 12: during the encounter — live margins, iced-stall protection, the optimal escape
-(casice.encounter, docs/protection.md)."""
+(casice.analysis.encounter, docs/protection.md)."""
 
 from __future__ import annotations
 
@@ -49,15 +49,15 @@ _ESC_HDR = ("strategy", "leaves the band [s]", "ice at exit [min]", "final ice [
 
 @dataclass(frozen=True)
 class EncounterResult:
-    """The stage's :class:`casice.encounter.EncounterSection`."""
+    """The stage's :class:`casice.analysis.encounter.EncounterSection`."""
 
     section: Any
 
 
 def compute(ctx: ReportContext) -> EncounterResult:
     """Fly the level flight and the turn with and without protection, solve the escape."""
-    from ...encounter import encounter_section
-    from ...trim import TrimError
+    from ...analysis.encounter import encounter_section
+    from ...trimming.api import TrimError
 
     if ctx.model.alpha_stall_rad(0.0) is None:
         raise StageSkipped(f"aircraft {ctx.model.aircraft.name!r} has no stall tables: the iced "
@@ -85,7 +85,7 @@ def _protection_rows(cases: Any) -> list[dict[str, Any]]:
 
 def write(ctx: ReportContext, r: EncounterResult, sec: Section) -> None:
     """The findings, the margins, the protection runs and the escape comparison."""
-    from ...tables import markdown_table
+    from ...io.tables import markdown_table
 
     s = r.section
     said = [prose.encounter(s.numbers, i) for i in range(len(s.sentences))]

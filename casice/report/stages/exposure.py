@@ -1,7 +1,7 @@
 """Stage 6: the modes over the whole exposure, past the loss of level trim, and online.
 
 Where level flight is lost the modal study continues on its declared fallback (the
-full-throttle descent at the same speed, :mod:`casice.modes_study`) to the model's last ice
+full-throttle descent at the same speed, :mod:`casice.analysis.modes_study`) to the model's last ice
 time; every point is labelled with its trim kind, and every finding names the window it holds
 for. The online (trim-free) modes along the simulated scenarios are graded the same way.
 """
@@ -32,7 +32,7 @@ class OnlineGrading:
     ----------
     scenario, title : str
     windows : list of dict
-        The run's online window (:class:`casice.modes_study.Window` records).
+        The run's online window (:class:`casice.analysis.modes_study.Window` records).
     t_s, t_ice_min : tuple of float
         Simulated time [s] and ice time [min] of each linearization.
     levels : dict
@@ -60,12 +60,12 @@ class ExposureResult:
 
     Attributes
     ----------
-    study : casice.modes_study.ModalStudy
+    study : casice.analysis.modes_study.ModalStudy
         From clean to the model's last ice time, fallback points included.
     windows : list of dict
         The study's windows (requested trim, fallback, no trim).
     changes : list of dict
-        :func:`casice.modes_study.relative_changes` from clean to the last graded point.
+        :func:`casice.analysis.modes_study.relative_changes` from clean to the last graded point.
     online : list of OnlineGrading
         One per simulated run with online modes (live ice counter).
     step_s : float
@@ -103,7 +103,7 @@ def _window_label(windows: list[dict[str, Any]]) -> str:
 
 def compute(ctx: ReportContext) -> ExposureResult:
     """The modal study on the fallback trim to the model's last ice time; online grading."""
-    from ...modes_study import exposure_windows, modes_vs_ice, relative_changes
+    from ...analysis.modes_study import exposure_windows, modes_vs_ice, relative_changes
 
     h, V = ctx.condition
     step = 30.0 if ctx.quick else 10.0
@@ -146,9 +146,9 @@ def sentences(ctx: ReportContext, r: ExposureResult) -> dict[str, prose.Sentence
 
 def write(ctx: ReportContext, r: ExposureResult, sec: Section) -> None:
     """Windows table, changes over the whole exposure, figures, graded online modes."""
-    from ...modes_study import changes_tables, fallback_label, modes_csv
+    from ...analysis.modes_study import changes_tables, fallback_label, modes_csv
+    from ...io.tables import markdown_table
     from ...plots.modes import fig_modal_vs_ice
-    from ...tables import markdown_table
 
     s = sentences(ctx, r)
     ctx.write_text("modes_whole_exposure.csv", modes_csv(r.study))

@@ -22,9 +22,9 @@ class ModesResult:
 
     Attributes
     ----------
-    study : casice.modes_study.ModalStudy
+    study : casice.analysis.modes_study.ModalStudy
     changes : list of dict
-        :func:`~casice.modes_study.relative_changes` rows (clean -> last trimmable).
+        :func:`~casice.analysis.modes_study.relative_changes` rows (clean -> last trimmable).
     step_s : float
         Ice-time step of the study [s].
     aircraft_class, category : str
@@ -67,7 +67,7 @@ class ModesResult:
 
 def compute(ctx: ReportContext) -> ModesResult:
     """Trim, linearize and grade at every step of ice time up to the loss of level trim."""
-    from ...modes_study import modes_vs_ice, relative_changes
+    from ...analysis.modes_study import modes_vs_ice, relative_changes
 
     h, V = ctx.condition
     step = 30.0 if ctx.quick else 10.0
@@ -112,7 +112,7 @@ def worst_damping_mode(damp: dict[str, list[float | None]]) -> str | None:
 
 def write(ctx: ReportContext, r: ModesResult, sec: Section) -> None:
     """Tables, figures and the generated findings."""
-    from ...modes_study import changes_tables, modes_csv
+    from ...analysis.modes_study import changes_tables, modes_csv
     from ...plots.modes import MODE_FIGURES, fig_cap_chart, fig_modal_vs_ice
 
     s = sentences(ctx, r)

@@ -57,7 +57,7 @@ class ScenariosResult:
     Attributes
     ----------
     results : dict
-        Scenario name -> :class:`casice.simulate.SimResult`.
+        Scenario name -> :class:`casice.simulation.simulate.SimResult`.
     skipped : list of str
         Scenarios that could not start, with the reason.
     doublets : dict
@@ -150,9 +150,9 @@ def _online_agreement(study: Any, records: Any, t_sat_s: float | None
 
 def compute(ctx: ReportContext) -> ScenariosResult:
     """Run the thesis scenarios (those whose initial trim exists) and measure the doublets."""
-    from ...scenarios import load_scenario
-    from ...simulate import simulate
-    from ...trim import TrimError
+    from ...simulation.scenarios import load_scenario
+    from ...simulation.simulate import simulate
+    from ...trimming.api import TrimError
 
     m = ctx.model
     results: dict[str, Any] = {}
@@ -264,8 +264,8 @@ _CAPTIONS = {
 
 def write(ctx: ReportContext, r: ScenariosResult, sec: Section) -> None:
     """Time-history CSVs, the scenario table, figures and the generated findings."""
+    from ...io.tables import markdown_table
     from ...plots.simulate import fig_compare_responses, fig_modal_history, fig_time_history
-    from ...tables import markdown_table
 
     m = ctx.model
     txt = sentences(ctx, r)

@@ -14,7 +14,7 @@ __all__ = ["TextbookResult", "compute", "sentences", "summary", "write"]
 
 @dataclass(frozen=True)
 class TextbookResult:
-    """:class:`casice.textbook.NominalModes` at the reference condition, clean."""
+    """:class:`casice.analysis.textbook.NominalModes` at the reference condition, clean."""
 
     nominal: Any
 
@@ -31,7 +31,7 @@ class TextbookResult:
 
 def compute(ctx: ReportContext) -> TextbookResult:
     """Clean modes: exact, textbook with casice's and with the handout's derivatives."""
-    from ...textbook import nominal_modes
+    from ...analysis.textbook import nominal_modes
 
     if ctx.model.aircraft.name != "citation2":
         raise StageSkipped("the TU Delft textbook models and the flight-test data are those of "

@@ -19,7 +19,7 @@ _PARAMS = (("short_period", "wn_rad_s"), ("short_period", "zeta"), ("phugoid", "
 
 @dataclass(frozen=True)
 class ThesisMethodResult:
-    """:class:`casice.small_perturbation.MethodComparison` and the ice times of its table.
+    """:class:`casice.linear.small_perturbation.MethodComparison` and the ice times of its table.
 
     Attributes
     ----------
@@ -55,8 +55,8 @@ class ThesisMethodResult:
 
 def compute(ctx: ReportContext) -> ThesisMethodResult:
     """The exact and small-perturbation methods every 30 s (quick: 1 min) of ice time."""
-    from ...small_perturbation import DEFAULT_VARIANTS, compare_methods
-    from ...trim import max_exposure
+    from ...linear.small_perturbation import DEFAULT_VARIANTS, compare_methods
+    from ...trimming.api import max_exposure
 
     m = ctx.model
     h, V = ctx.condition

@@ -15,8 +15,8 @@ _ROW_KEYS = ("t_ice_min", "feasible", "alpha_deg", "theta_deg", "elevator_deg", 
 
 
 def compute(ctx: ReportContext) -> Any:
-    """The trim study (:class:`casice.trim_study.TrimStudy`) at the reference condition."""
-    from ...trim_study import trim_study
+    """The trim study (:class:`casice.analysis.trim_study.TrimStudy`) at the reference condition."""
+    from ...analysis.trim_study import trim_study
 
     h, V = ctx.condition
     return trim_study(ctx.model, altitude_m=h, speed_m_s=V,
@@ -51,8 +51,8 @@ def sentences(ctx: ReportContext, s: Any) -> dict[str, prose.Sentence]:
 
 def write(ctx: ReportContext, s: Any, sec: Section) -> None:
     """Figures and tables of the trim study, with generated findings."""
-    from ...fileio import write_csv
-    from ...tables import write_markdown
+    from ...io.fileio import write_csv
+    from ...io.tables import write_markdown
 
     txt = sentences(ctx, s)
     d = ctx.data_dir

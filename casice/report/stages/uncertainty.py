@@ -1,4 +1,5 @@
-"""Stage 11: what the icing answer is worth when the icing factors are uncertain (casice.uq)."""
+"""Stage 11: what the icing answer is worth when the icing factors are uncertain
+(casice.analysis.uq)."""
 
 from __future__ import annotations
 
@@ -30,7 +31,7 @@ _CAPTIONS = {
 
 @dataclass(frozen=True)
 class UncertaintyResult:
-    """The report's uncertainty study (:class:`casice.uq.UQSection`)."""
+    """The report's uncertainty study (:class:`casice.analysis.uq.UQSection`)."""
 
     section: Any
 
@@ -38,7 +39,7 @@ class UncertaintyResult:
 def compute(ctx: ReportContext) -> UncertaintyResult:
     """A small Monte Carlo and Sobol study, serial in this process (numpy and scipy only: no
     Dask, no SALib)."""
-    from ...uq import report_section
+    from ...analysis.uq import report_section
 
     sec = report_section(ctx.model, quick=True, out_dir=ctx.figures_dir / "uq",
                          n=N_QUICK if ctx.quick else N_FULL, workers=0)

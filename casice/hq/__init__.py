@@ -1,0 +1,1 @@
+"""hq: see docs/architecture.md."""

@@ -1,0 +1,1 @@
+"""trimming: see docs/architecture.md."""
