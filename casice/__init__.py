@@ -43,8 +43,7 @@ from .trimming.api import (
     trim_sweep,
 )
 from .trimming.grid import TrimGrid, trim_grid
-
-__version__ = "0.1.0"
+from .util.version import __version__
 
 __all__ = [
     "INPUT_NAMES",

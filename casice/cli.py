@@ -130,7 +130,7 @@ def _parser() -> argparse.ArgumentParser:
                     "handling qualities, simulation and C code generation.",
         epilog=exit_status_text(),
     )
-    from . import __version__
+    from .util.version import __version__
 
     ap.add_argument("--version", action="version", version=f"casice {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

@@ -20,7 +20,7 @@ from casice.analysis.attribution import (
     attribute,
 )
 from casice.cli import main
-from casice.linear.linearize import modal_point
+from casice.linear.modal import modal_point
 from casice.trimming.api import trim
 
 _OSC = ("short_period", "phugoid", "dutch_roll")

@@ -11,7 +11,7 @@ import pytest
 from casice import build_model
 from casice.trimming.api import TrimError, Trimmer, max_exposure
 from casice.trimming.envelope import speed_envelope
-from casice.trimming.margins import MARGIN_NAMES, level_margins, margins_dict
+from casice.trimming.margins import MARGIN_NAMES, level_margins, margins, margins_dict
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def trimmer(model):
 
 def _m(model, V, h, t, alpha=0.05, **p):
     x = model.x(V=V, alpha=alpha, theta=alpha, h=h)
-    return margins_dict(model.margins()(x, model.u(), model.p(t_ice_min=t, **p)))
+    return margins_dict(margins(model)(x, model.u(), model.p(t_ice_min=t, **p)))
 
 
 def test_stall_angle_and_alpha_margin_are_the_tables(model):
@@ -131,7 +131,7 @@ def test_margins_are_finite_or_inf_everywhere(model):
     P = np.tile(model.p()[:, None], (1, n))
     P[0] = rng.uniform(0, model.t_model_max_min, n)
     P[1] = rng.uniform(4000, 7000, n)
-    M = np.asarray(model.margins().map(n)(X, np.zeros((7, n)), P))
+    M = np.asarray(margins(model).map(n)(X, np.zeros((7, n)), P))
     assert M.shape == (len(MARGIN_NAMES), n)
     finite = [MARGIN_NAMES.index(k) for k in MARGIN_NAMES
               if k not in ("t_ice_level_loss_min", "time_to_level_loss_s")]
@@ -142,7 +142,7 @@ def test_margins_are_finite_or_inf_everywhere(model):
 
 
 def test_level_margins_from_a_grading(model):
-    from casice.analysis.modes_study import modal_point
+    from casice.linear.modal import modal_point
     from casice.trimming.api import trim
 
     pt = modal_point(model, trim(model, 4450.0, 125.0, 1.0))
@@ -160,7 +160,7 @@ def test_level_margins_from_a_grading(model):
 def test_margins_in_generated_c_equal_casadi(model, tmp_path):
     from casice import codegen as cg
 
-    F = model.margins()
+    F = margins(model)
     res = cg.generate(model, tmp_path / "gen", extra=[F])
     cm = cg.CompiledModel(res)
     rng = np.random.default_rng(5)
@@ -198,6 +198,6 @@ def test_realtime_stream_carries_the_margins(tmp_path):
     py = simulate(m, sc, margins_every_s=None)
     k = py.t.size - 2  # the last frame's state (the run ends after it)
     p = m.p(t_ice_min=py.xs[k, 12])
-    ref = margins_dict(m.margins()(py.xs[k, :12], py.u[k], p))
+    ref = margins_dict(margins(m)(py.xs[k, :12], py.u[k], p))
     for name, v in ref.items():
         assert rep.margins[name] == pytest.approx(v, rel=1e-9, abs=1e-9), name

@@ -16,15 +16,9 @@ import numpy as np
 import pytest
 
 import casice
-from casice.analysis.modes_study import (
-    ModalPoint,
-    ModalStudy,
-    exposure_windows,
-    modal_point,
-    modes_vs_ice,
-    window_sentence,
-)
+from casice.analysis.modes_study import ModalStudy, exposure_windows, modes_vs_ice, window_sentence
 from casice.cli import main
+from casice.linear.modal import ModalPoint, modal_point
 from casice.simulation.scenarios import parse_scenario
 from casice.simulation.simulate import modal_history, simulate
 from casice.trimming.api import TrimError, Trimmer, max_exposure, trim, trim_fallback

@@ -222,8 +222,8 @@ class ModesGridKernel:
         return worker_cached(("modes-grid", self.spec), make)
 
     def __call__(self, items: Sequence[Any]) -> dict[str, np.ndarray]:
+        from ..linear.modal import modal_point
         from ..trimming.api import TrimError, TrimResult
-        from .modes_study import modal_point
 
         model, tr, lin = self._tools()
         out = np.full((len(items), len(MODES_GRID_COLUMNS)), np.nan)

@@ -24,6 +24,7 @@ from ..model.accretion import ACCRETION_OUTPUTS, accretion_function, intensity_w
 from ..model.atmosphere import H_MAX_M
 from ..model.symbolic_model import Model, build_model
 from ..model.weather import CloudLayer, Weather
+from ..trimming.margins import margins as live_margins
 
 __all__ = ["EncounterPoint", "point_weather", "weather_encounter"]
 
@@ -87,7 +88,7 @@ def _level_loss(model: Model, h: float, V: float) -> tuple[float | None, Any]:
         tr = trim(model, altitude_m=h, speed_m_s=V, t_ice_min=0.0)
     except TrimError:
         return 0.0, None
-    m = np.asarray(model.margins()(tr.x, tr.u, model.p(t_ice_min=0.0))).ravel()
+    m = np.asarray(live_margins(model)(tr.x, tr.u, model.p(t_ice_min=0.0))).ravel()
     t = float(m[MARGIN_NAMES.index("t_ice_level_loss_min")])
     return (None if math.isinf(t) else t), tr
 

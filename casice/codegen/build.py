@@ -216,7 +216,7 @@ def model_hash(funcs: Sequence[ca.Function], describe: str = "", *,
 def build_key(model_hash_: str, options: dict[str, Any]) -> str:
     """SHA-256 of a model hash and how it is built: options, compiler, flags, templates,
     casice/CasADi versions (the cache key)."""
-    from .. import __version__
+    from ..util.version import __version__
 
     h = hashlib.sha256()
     h.update(json.dumps({"format": CODEGEN_FORMAT, "casice": __version__,

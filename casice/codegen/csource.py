@@ -163,7 +163,7 @@ def header_source(model: Model, funcs: Sequence[ca.Function], key: str, dt: floa
                   batch_chunk: int, *, model_hash: str = "",
                   scenario: ScenarioLayout | None = None) -> str:
     """``casice_model.h``: layout, names, units, limits, identity and the plain-C API."""
-    from .. import __version__
+    from ..util.version import __version__
 
     defines, arrays = [], []
     tables = (("XS", "STATE", SIM_STATE_NAMES, SIM_STATE_UNITS),

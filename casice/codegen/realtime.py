@@ -349,11 +349,12 @@ def run_scenario_realtime(scenario: Any, *, duration_s: float | None = None,
     """
     from ..simulation.scenarios import load_scenario
     from ..simulation.simulate import build_closed_loop, model_for_scenario
+    from ..trimming.margins import margins as live_margins
 
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
     model = model_for_scenario(sc)
     cl = build_closed_loop(model, sc)
-    extra = [cl.step, model.margins()] if margins else [cl.step]
+    extra = [cl.step, live_margins(model)] if margins else [cl.step]
     lib = build_cached(model, extra=extra, cache_dir=cache_dir, dt=cl.dt)
     cm = CompiledModel(lib)
     n = cl.n_steps if duration_s is None else int(round(float(duration_s) / cl.dt))

@@ -292,15 +292,6 @@ class AeroCurves:
     alpha_stall_deg: float | None
 
 
-def _modal_point_fn() -> Callable[..., Any]:
-    """``modal_point`` from wherever this version of casice keeps it."""
-    try:
-        from ..analysis.modes_study import modal_point  # type: ignore[attr-defined]
-    except ImportError:
-        from ..linear.linearize import modal_point
-    return modal_point
-
-
 class Engine:
     """Models, trajectories, curves and envelopes of the configurations the app is asked for.
 
@@ -374,11 +365,11 @@ class Engine:
         """Trims, modes and grading over the ice grid, and the loss of trim (cached)."""
 
         def compute() -> Trajectory:
+            from ..linear.modal import modal_point
             from ..trimming.api import TrimError
 
             grid, res, fbs, exp = self._trims(cfg)
             e = self.model_entry(cfg)
-            modal_point = _modal_point_fn()
             pts = []
             with e.lock:
                 for t, r, fb in zip(grid, res, fbs, strict=True):

@@ -227,17 +227,3 @@ def linearize(model: Model, trim_point: TrimResult | tuple[Any, Any, Any]) -> Li
         The CasADi Function is built once per model and cached.
     """
     return linearizer(model).linearize(trim_point)
-
-
-_MOVED = ("MODAL_PARAMETERS", "ModalPoint", "ModalStudy", "modal_point", "modes_vs_ice",
-          "relative_changes")
-
-
-def __getattr__(name: str) -> Any:
-    # the modal study moved to casice.analysis.modes_study; old imports keep working (not in
-    # __all__)
-    if name in _MOVED:
-        from ..analysis import modes_study
-
-        return getattr(modes_study, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -93,7 +93,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..analysis.modes_study import MODAL_PARAMETERS, ModalPoint, modes_vs_ice
+from ..analysis.modes_study import modes_vs_ice
 from ..hq.grading import Grading, Mode, grade, lateral_modes, longitudinal_modes, n_alpha_g_per_rad
 from ..model.atmosphere import G0_M_S2
 from ..model.symbolic_model import OUTPUT_NAMES, Model
@@ -104,6 +104,7 @@ from .derivatives import (
     perturbation_point,
     stability_coefficients,
 )
+from .modal import MODAL_PARAMETERS, ModalPoint
 
 __all__ = [
     "DEFAULT_VARIANTS",

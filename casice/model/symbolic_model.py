@@ -152,7 +152,6 @@ class Model:
         self._jac_fn: ca.Function | None = None
         self._cache: dict[str, Any] = {}
         self._aero_blend_fn: ca.Function | None = None
-        self._margins_fn: ca.Function | None = None
         self.aircraft = aircraft
         self.icing = icing
         self.icing_preset = icing_preset
@@ -296,19 +295,6 @@ class Model:
                 [ca.densify(ca.jacobian(xd, x)), ca.densify(ca.jacobian(xd, u))],
                 ["x", "u", "p"], ["A", "B"], CSE_OPTS)
         return self._jac_fn
-
-    def margins(self) -> ca.Function:
-        """``casice_margins(x, u, p) -> m``: the live envelope margins of
-        :mod:`casice.trimming.margins`
-        (iced stall angle and alpha margin, 1-g stall speed, level-flight speed range, largest
-        level-turn bank, ice time and time to the loss of level flight), names
-        :data:`casice.trimming.margins.MARGIN_NAMES`. Built on first use (about a second) and
-        kept."""
-        if self._margins_fn is None:
-            from ..trimming.margins import margin_function
-
-            self._margins_fn = margin_function(self)
-        return self._margins_fn
 
     @property
     def reference_condition(self) -> tuple[float, float]:

@@ -8,8 +8,9 @@ from collections.abc import Callable, Sequence
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..analysis.modes_study import ModalPoint, ModalStudy, fallback_label
+from ..analysis.modes_study import ModalStudy, fallback_label
 from ..hq.grading import LevelLimits, dutch_roll_zeta_min, level_limits
+from ..linear.modal import ModalPoint
 from . import CLEAN_ICED_COLORS
 
 __all__ = ["MODE_FIGURES", "fig_cap_chart", "fig_modal_vs_ice", "fig_online_vs_trim"]

@@ -176,9 +176,9 @@ def run_report(model: Model, out: str | Path, *, quick: bool = False,
     ValueError
         ``out`` cannot be written, or an unknown class or category.
     """
-    from .. import __version__
     from ..hq.grading import CATEGORIES, CLASSES
     from ..io.tables import markdown_table
+    from ..util.version import __version__
     from . import stages as stages_mod
     from .prose import grading_basis
 

@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 from ..model.symbolic_model import INPUT_NAMES, LAT_IDX, LON_IDX, OUTPUT_NAMES, Model
+from ..trimming.margins import margins as live_margins
 from ..util import interrupt
 from ..util.jit import jit_options
 from .controllers import AlphaLimiter, AltitudeSpeedHold, RollAttitudeHold, YawDamper
@@ -991,7 +992,7 @@ def summarize(model: Model, res: SimResult) -> SimSummary:
 # --------------------------------------------------------------------------- live margins
 def margin_history(model: Model, res: SimResult, every_s: float = 0.5,
                    p: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """The live envelope margins (:meth:`Model.margins <casice.model.symbolic_model.Model.margins>`)
+    """The live envelope margins (:func:`casice.trimming.margins.margins`)
     along a run, at every sample.
 
     ``casice_margins`` (a fixed number of solver iterations, about 20,000 operations) is
@@ -1029,7 +1030,7 @@ def margin_history(model: Model, res: SimResult, every_s: float = 0.5,
     idx = np.unique(np.r_[np.arange(0, n, stride), n - 1])
     P = np.tile(p, (idx.size, 1))
     P[:, 0] = np.clip(res.xs[idx, 12], 0.0, model.t_model_max_min)
-    M = np.asarray(model.margins().map(idx.size)(res.xs[idx, :12].T, res.u[idx].T, P.T))
+    M = np.asarray(live_margins(model).map(idx.size)(res.xs[idx, :12].T, res.u[idx].T, P.T))
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(MARGIN_NAMES):
         v = M[j]
@@ -1119,8 +1120,8 @@ def modal_history(model: Model, res: SimResult, every_s: float = 10.0,
         One per linearization time; a block whose modes cannot be identified is left out, a
         state whose modes cannot be graded has ``grading=None``.
     """
-    from ..analysis.modes_study import grade_modes
     from ..hq.grading import CATEGORIES, CLASSES, lateral_modes, longitudinal_modes
+    from ..linear.modal import grade_modes
 
     if aircraft_class not in CLASSES:
         raise ValueError(f"unknown aircraft class {aircraft_class!r}; valid: {', '.join(CLASSES)}")

@@ -1,7 +1,7 @@
 """Live envelope margins: one CasADi Function of the current state, ice time and mass.
 
 ``casice_margins(x[12], u[7], p[5]) -> m`` (:data:`MARGIN_NAMES`) is built on first use by
-:meth:`casice.model.symbolic_model.Model.margins`. Every quantity is an **exact local solve inside
+:func:`margins`. Every quantity is an **exact local solve inside
 the
 graph** (no table, no trim call): a fixed number of safeguarded iterations on the model's own
 wings-level equilibrium, so it holds at any altitude, ice time and mass, and generates to C like
@@ -67,6 +67,7 @@ import casadi as ca
 from ..model.atmosphere import G0_M_S2, isa
 
 __all__ = [
+    "margins",
     "ALPHA_CAP_RAD",
     "MARGIN_NAMES",
     "MARGIN_UNITS",
@@ -183,7 +184,7 @@ def margin_function(model: Any, *, golden_iters: int = 22, root_iters: int = 12,
                     fixed_point_iters: int = 3, newton_iters: int = 6) -> ca.Function:
     """Build ``casice_margins(x[12], u[7], p[5]) -> m`` (:data:`MARGIN_NAMES`, SI units).
 
-    Use :meth:`casice.model.symbolic_model.Model.margins` (built once per model) rather than this.
+    Use :func:`margins` (built once per model) rather than this.
 
     Parameters
     ----------
@@ -204,8 +205,7 @@ def margin_function(model: Any, *, golden_iters: int = 22, root_iters: int = 12,
     bal = balance_function(model)
     x, u, p = ca.SX.sym("x", 12), ca.SX.sym("u", 7), ca.SX.sym("p", 5)
     y = model.out(x, u, p)
-    from ..model.symbolic_model import OUTPUT_NAMES
-
+    OUTPUT_NAMES = list(model.output_names)  # noqa: N806 - the model's output order
     a_stall = y[OUTPUT_NAMES.index("alpha_stall")]
     V, h = x[0], x[11]
     t, mass = p[0], p[1]
@@ -328,6 +328,16 @@ def _alpha_for_load(bal: ca.Function, V: float, n_req: float, h: Any, t: Any, ma
 
     a_lo_s = ca.SX(a_lo)
     return _illinois(g, a_lo_s, a_hi, g(a_lo_s), g(a_hi), iters)
+
+
+def margins(model: Any) -> ca.Function:
+    """``casice_margins(x, u, p) -> m`` of ``model``: :func:`margin_function` with the default
+    iterations, built on first use (about a second) and kept in ``model.cached("margins")``.
+
+    The margins need solves of the level-flight balance, so they are built here, on the trim
+    floor, and cached on the model; the model itself imports nothing above it.
+    """
+    return model.cached("margins", lambda: margin_function(model))
 
 
 def level_margins(grading: Any) -> dict[str, tuple[int | None, float | None]]:

@@ -90,8 +90,9 @@ def write(ctx: ReportContext, r: EncounterResult, sec: Section) -> None:
     s = r.section
     said = [prose.encounter(s.numbers, i) for i in range(len(s.sentences))]
     sec.p("What a pilot or an autopilot can see and do during the encounter: envelope margins "
-          "computed live from the state in the model's own graph (`Model.margins()`, also in "
-          "the generated C), an angle-of-attack limiter that uses the iced stall angle, and an "
+          "computed live from the state in the model's own graph "
+          "(`casice.trimming.margins.margins(model)`, also in the generated C), an "
+          "angle-of-attack limiter that uses the iced stall angle, and an "
           "optimal-control escape from the icing band (`casice escape`, which also has the "
           "`descend` objective). Method and measured accuracy: docs/protection.md.")
     n_m = 2  # the margin sentences, then one per protection run, then the escape's
