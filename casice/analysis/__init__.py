@@ -1,1 +1,133 @@
-"""analysis: see docs/architecture.md."""
+"""Floor 7: studies that only compute (typed results; figures in casice.plots, sentences and files
+in casice.report).
+
+Re-exports the public names of its modules, imported on first use (docs/architecture.md).
+"""
+
+from importlib import import_module as _import_module
+
+#: public name -> the module of this package that defines it
+_EXPORTS: dict[str, str] = {
+    "ABNORMAL_SCENARIOS": "abnormal_study",
+    "AbnormalRun": "abnormal_study",
+    "AbnormalSection": "abnormal_study",
+    "AsymmetricDerivatives": "textbook",
+    "AttributionResult": "attribution",
+    "AttributionStudy": "attribution",
+    "Attributor": "attribution",
+    "CHANNELS": "attribution",
+    "CHUNK_FORMAT": "distributed",
+    "ChunkMismatch": "distributed",
+    "DEFAULT_CONFIG": "uq",
+    "DEFAULT_ICE_TIMES_MIN": "attribution",
+    "DISTRIBUTIONS": "uq",
+    "DIST_HINT": "distributed",
+    "DistributedError": "distributed",
+    "EIGENVALUE_QUANTITIES": "attribution",
+    "EVALUATION_POINTS": "attribution",
+    "EncounterPoint": "icing_encounter",
+    "EncounterSection": "encounter",
+    "FailedTrim": "abnormal_study",
+    "FunctionKernel": "uq",
+    "GRID_QUANTITIES": "uq",
+    "IshigamiKernel": "uq",
+    "Kernel": "distributed",
+    "LEVEL_MODES": "uq",
+    "MIN_TASK_S": "distributed",
+    "MODAL_PARAMETERS": "modes_study",
+    "MODES": "attribution",
+    "MODES_GRID_COLUMNS": "distributed",
+    "MarginFindings": "encounter",
+    "ModalPoint": "modes_study",
+    "ModalStudy": "modes_study",
+    "ModelSpec": "distributed",
+    "ModesGridKernel": "distributed",
+    "NominalModes": "textbook",
+    "PLOT_QUANTITIES": "attribution",
+    "Parameter": "uq",
+    "ProtectionCase": "encounter",
+    "QUANTITIES": "attribution",
+    "Quantity": "attribution",
+    "SCALAR_OUTPUTS": "uq",
+    "SCENARIO_COLUMNS": "distributed",
+    "ScenarioKernel": "distributed",
+    "Sensitivity": "attribution",
+    "SobolIndices": "uq",
+    "SobolSweep": "uq",
+    "SweepResult": "distributed",
+    "SymmetricDerivatives": "textbook",
+    "TRIM_KINDS": "modes_study",
+    "TextbookCondition": "textbook",
+    "TextbookModel": "textbook",
+    "TrimStudy": "trim_study",
+    "UQConfig": "uq",
+    "UQEngine": "uq",
+    "UQKernel": "uq",
+    "UQResult": "uq",
+    "UQSection": "uq",
+    "Variant": "attribution",
+    "Window": "modes_study",
+    "abnormal_section": "abnormal_study",
+    "asymmetric_matrices": "textbook",
+    "attribute": "attribution",
+    "available_uq_configs": "uq",
+    "changes_tables": "modes_study",
+    "chunk_size_for": "distributed",
+    "dask_client": "distributed",
+    "emergent_model": "textbook",
+    "encounter_section": "encounter",
+    "exposure_windows": "modes_study",
+    "fallback_label": "modes_study",
+    "flight_test_data": "textbook",
+    "grade_modes": "modes_study",
+    "handout_derivatives": "textbook",
+    "handout_model": "textbook",
+    "ishigami_indices": "uq",
+    "lateral_to_casice": "textbook",
+    "load_uq_config": "uq",
+    "longitudinal_to_casice": "textbook",
+    "margin_findings": "encounter",
+    "modal_point": "modes_study",
+    "modes_csv": "modes_study",
+    "modes_grid_items": "distributed",
+    "modes_vs_ice": "modes_study",
+    "nominal_modes": "textbook",
+    "point_weather": "icing_encounter",
+    "probe_scheduler": "distributed",
+    "protection_case": "encounter",
+    "relative_changes": "modes_study",
+    "report_section": "uq",
+    "require_dask": "distributed",
+    "run_summary": "abnormal_study",
+    "run_sweep": "distributed",
+    "run_trim_study": "trim_study",
+    "run_uq": "uq",
+    "scalar_outputs": "uq",
+    "section_numbers": "abnormal_study",
+    "seed_cache": "distributed",
+    "sentences": "abnormal_study",
+    "sentences_from": "abnormal_study",
+    "sobol_design": "uq",
+    "sobol_indices": "uq",
+    "sobol_sweep": "uq",
+    "symmetric_matrices": "textbook",
+    "verify_chunk": "distributed",
+    "weather_encounter": "icing_encounter",
+    "wilson_interval": "uq",
+    "window_sentence": "modes_study",
+    "worker_cached": "distributed",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> object:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    return getattr(_import_module(f".{module}", __name__), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -1,0 +1,8 @@
+"""Deprecated: moved to :mod:`casice.model.aircraft`.
+
+This path warns and goes in the next release (docs/architecture.md).
+"""
+
+from ._deprecated import shim as _shim
+
+__getattr__, __dir__ = _shim(__name__)
