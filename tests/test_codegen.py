@@ -65,6 +65,13 @@ def _random_points(model, n, seed=1):
 _XS_FUNCTIONS = ("casice_step", "casice_sim_outputs", "casice_sim_dynamics")
 
 
+def _args(name, x, xs, u, p):
+    """The inputs of one library Function at a point (x without, xs with the ice counter)."""
+    if name == "casice_pilot_accel":  # a pilot station 3 m ahead of the c.g., 0.5 m above it
+        return (xs, u, p, np.r_[3.0, 0.0, -0.5])
+    return (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
+
+
 def _rel(a, b):
     a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300), initial=0.0))
@@ -79,7 +86,7 @@ def test_generated_c_equals_casadi_on_every_output(model, any_build):
     for x, u, p, t_ice in _random_points(model, 100):
         xs = np.r_[x, t_ice]
         for name in built.functions:
-            args = (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
+            args = _args(name, x, xs, u, p)
             ref = funcs[name](*args)
             ref = ref if isinstance(ref, tuple) else (ref,)
             got_ext = ext[name](*args)
@@ -107,7 +114,7 @@ def test_both_table_kernels_compiled_and_agree(model, built, built_generic):
     for x, u, p, t_ice in _random_points(model, 60, seed=7):
         xs = np.r_[x, t_ice]
         for name in built.functions:
-            args = (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
+            args = _args(name, x, xs, u, p)
             for a, b in zip(fast.call(name, *args), generic.call(name, *args), strict=True):
                 worst[name] = max(worst.get(name, 0.0), _rel(a, b))
     print("max relative difference fast vs CasADi kernels:", worst)
