@@ -1300,7 +1300,8 @@ def trim_sweep(model: Model | Trimmer, vary: str = "t_ice_min",
     progress
         Called as ``progress(done, total)`` after each point.
     condition
-        The other arguments of :func:`trim`.
+        The other arguments of :func:`trim`, ``fallback`` among them (where the requested trim
+        does not exist, the point is the fallback's trim, as :func:`trim` gives it).
 
     Returns
     -------
@@ -1318,14 +1319,23 @@ def trim_sweep(model: Model | Trimmer, vary: str = "t_ice_min",
         kw = dict(base)
         kw[vary] = v
         pos = {k: kw.pop(k) for k in ("altitude_m", "speed_m_s", "t_ice_min", "maneuver")}
+        fallback = kw.pop("fallback", "none")
         try:
             r = tr.solve(pos["altitude_m"], pos["speed_m_s"], pos["t_ice_min"], pos["maneuver"],
                          warm_start=prev, **kw)
             prev = r
             out.append(r)
         except TrimError as exc:
-            out.append(exc)
             prev = exc if exc.z_relaxed is not None else prev
+            if fallback == "none":
+                out.append(exc)
+            else:  # as trim(..., fallback=...): the fallback trim, or its own TrimError
+                try:
+                    out.append(tr.solve_or_fallback(
+                        pos["altitude_m"], pos["speed_m_s"], pos["t_ice_min"],
+                        pos["maneuver"], fallback=fallback, **kw))
+                except TrimError as fb_exc:
+                    out.append(fb_exc)
         if progress:
             progress(i + 1, len(vals))
     return out

@@ -9,4 +9,4 @@ __all__ = ["MODULES"]
 
 MODULES: tuple[str, ...] = ("report", "trim", "envelope", "modes", "simulate", "codegen",
                             "realtime", "explore", "uq", "sweep", "escape",
-                            "encounter")
+                            "encounter", "scenarios")

@@ -38,6 +38,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"fix both throttles, {range_help('--throttle')} (with --free-speed: "
                         f"the speed it settles at)")
     p.add_argument("--free-speed", action="store_true", help="let the speed be trimmed")
+    from ..trim import FALLBACKS
+
+    p.add_argument("--fallback", default="none", choices=tuple(FALLBACKS),
+                   help="where the requested trim does not exist: none (default: the point "
+                        "is listed with its binding limit) or full-throttle-descent ("
+                        f"{FALLBACKS['full-throttle-descent']}; the trim casice modes grades)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -54,7 +60,8 @@ def trim_points(args: argparse.Namespace, model=None, progress=None) -> list[dic
               bank_deg=args.bank_deg, failed_engine=args.failed_engine,
               load_factor=getattr(args, "load_factor", None),
               sideslip_deg=getattr(args, "sideslip_deg", None),
-              throttle=getattr(args, "throttle", None))
+              throttle=getattr(args, "throttle", None),
+              fallback=getattr(args, "fallback", "none"))
     if args.maneuver == "climb" and args.gamma_deg == 0:
         raise ValueError("--maneuver climb needs --gamma-deg (positive climbs, negative descends)")
     times = parse_ice_times(args)
@@ -83,6 +90,10 @@ def validate(args: argparse.Namespace) -> None:
         One line naming the options (see :func:`casice.commands.common.validate_condition`).
     """
     validate_condition(args)
+    if getattr(args, "fallback", "none") != "none" and (
+            args.maneuver != "level" or args.throttle is not None or args.free_speed):
+        raise CliError(f"--fallback {args.fallback} applies to level flight at a given speed "
+                       "(not with --maneuver, --throttle or --free-speed)")
     if args.free_speed and args.throttle is None:
         raise CliError("--free-speed needs --throttle (the speed is what that throttle settles "
                        "at)")
@@ -104,17 +115,21 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_table(pts: list[dict]) -> None:
+    fb = any(d.get("trim_kind", "level") != "level" for d in pts if d["feasible"])
     hdr = (f"{'t_ice':>6} {'alpha':>7} {'theta':>7} {'elev':>7} {'ail':>6} {'rud':>6} "
-           f"{'thr_L':>6} {'thr_R':>6} {'V':>7}  residual")
+           f"{'thr_L':>6} {'thr_R':>6} {'V':>7}" + (f" {'gamma':>7}" if fb else "")
+           + "  residual")
     print(hdr)
     print(f"{'min':>6} {'deg':>7} {'deg':>7} {'deg':>7} {'deg':>6} {'deg':>6} {'-':>6} {'-':>6} "
-          f"{'m/s':>7}")
+          f"{'m/s':>7}" + (f" {'deg':>7}" if fb else ""))
     for d in pts:
         if not d["feasible"]:
             print(f"{d['t_ice_min']:6.2f}  no trim: {d['reason']}")
             continue
         print(f"{d['t_ice_min']:6.2f} {d['alpha_deg']:7.3f} {d['theta_deg']:7.3f} "
               f"{d['elevator_deg']:7.3f} {d['aileron_deg']:6.2f} {d['rudder_deg']:6.2f} "
-              f"{d['throttle'][0]:6.3f} {d['throttle'][1]:6.3f} {d['speed_m_s']:7.2f}  "
-              f"{d['residual']:.1e}")
+              f"{d['throttle'][0]:6.3f} {d['throttle'][1]:6.3f} {d['speed_m_s']:7.2f}"
+              + (f" {d['gamma_deg']:7.2f}" if fb else "") + f"  {d['residual']:.1e}"
+              + (f"  fallback: {d['fallback']} ({d['fallback_binding']})"
+                 if d.get("trim_kind", "level") != "level" else ""))
     sys.stdout.flush()
