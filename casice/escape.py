@@ -72,9 +72,12 @@ __all__ = [
     "EscapeRequest",
     "EscapeResult",
     "EscapeRun",
+    "anti_ice_model",
+    "anti_ice_strategy",
     "comparison_rows",
     "constraint_violations",
     "escape_start",
+    "icing_layer",
     "start_from_run",
     "naive_strategies",
     "simulate_controls",
@@ -395,6 +398,65 @@ def _radau(f: ca.Function, m: int) -> ca.Function:
                        {"cse": True})
 
 
+# --------------------------------------------------------------------------- the band
+def icing_layer(model: Model, start: dict[str, np.ndarray], step_m: float = 1.0
+                ) -> tuple[float, float]:
+    """The altitudes [m] (bottom, top) of the layer the escape must leave.
+
+    The thesis band of the parameters: ``p[2], p[3]``. A weather, at the start speed
+    (:meth:`Model.ice_rate <casice.symbolic_model.Model.ice_rate>` at 1 min of ice, on a
+    ``step_m`` grid, each edge refined to 1 cm by bisection):
+
+    - the **top** is the lowest altitude above the start at which the ice stops growing (the
+      cloud top, or where the cloud gets too warm to freeze);
+    - the **bottom** is the highest altitude below the start at which the ice goes away (the
+      freezing level in a cloud, the cloud base in dry air that sublimates it).
+
+    The two differ in their kind because a cloud a little below 0 C freezes nothing at the
+    stagnation line (the kinetic heating warms it: at 125 m/s growth stops near -3 C) and
+    melts nothing either: a descent that ends there stops the growth but keeps the ice, while
+    one below the freezing level melts it. A start that is not accreting gives ``(h, h)``.
+    """
+    xs, p = np.asarray(start["xs"], float), np.asarray(start["p"], float)
+    if model.weather.band_from_params:
+        return float(p[2]), float(p[3])
+    from .atmosphere import H_MAX_M
+
+    h0, V0 = float(xs[11]), float(xs[0])
+    h = ca.SX.sym("h")
+    rate = ca.Function("layer_rate", [h], [model.ice_rate(h, V0, 1.0, p)])
+    if float(rate(h0)) <= 0.0:
+        return h0, h0
+
+    def edge(a: float, b: float, inside: Any) -> float:  # inside(a), not inside(b)
+        for _ in range(60):
+            if abs(b - a) < 0.01:
+                break
+            m = 0.5 * (a + b)
+            if inside(float(rate(m))):
+                a = m
+            else:
+                b = m
+        return 0.5 * (a + b)
+
+    up = np.arange(h0, H_MAX_M + step_m, step_m)
+    stops = np.flatnonzero(np.asarray(rate.map(up.size)(up)).ravel() <= 0.0)
+    hi = (edge(float(up[stops[0] - 1]), float(up[stops[0]]), lambda r: r > 0.0)
+          if stops.size else float(H_MAX_M))
+    down = np.arange(h0, -step_m, -step_m).clip(0.0)
+    goes = np.flatnonzero(np.asarray(rate.map(down.size)(down)).ravel() < 0.0)
+    lo = (edge(float(down[goes[0] - 1]), float(down[goes[0]]), lambda r: r >= 0.0)
+          if goes.size else 0.0)
+    return float(lo), float(hi)
+
+
+def _rate_fn(model: Model, p: np.ndarray) -> Any:
+    """``(h, V, t) -> d t_ice/d t [min/min]``, the switched counter (for guesses)."""
+    h, V, t = ca.SX.sym("h"), ca.SX.sym("V"), ca.SX.sym("t")
+    f = ca.Function("guess_rate", [h, V, t], [60.0 * model.ice_rate(h, V, t, ca.DM(p))])
+    return lambda hh, VV, tt: float(f(hh, VV, tt))
+
+
 # --------------------------------------------------------------------------- start
 def escape_start(model: Model, t_ice_min: float = 2.5, scenario: str = "level_flight_icing"
                  ) -> dict[str, np.ndarray]:
@@ -478,10 +540,14 @@ def _check_request(model: Model, req: EscapeRequest, start: dict[str, np.ndarray
         raise EscapeError(f"speed bounds {req.V_min_m_s:g}-{req.V_max_m_s:g} m/s are empty")
     xs, p = start["xs"], start["p"]
     h, t_ice, V = float(xs[11]), float(xs[12]), float(xs[0])
-    lo, hi = float(p[2]), float(p[3])
-    if not lo <= h <= hi:
+    lo, hi = icing_layer(model, start)
+    if model.weather.band_from_params and not lo <= h <= hi:
         raise EscapeError(f"the start altitude {h:.0f} m is outside the icing band "
                           f"{lo:g}-{hi:g} m: the counter is not accreting, nothing to escape")
+    if not model.weather.band_from_params and not hi > lo:
+        raise EscapeError(f"the start at {h:.0f} m and {V:.1f} m/s is not accreting in the "
+                          f"weather {model.weather.name!r} (outside its clouds, or warmer than "
+                          "0 C, or anti-ice on): nothing to escape")
     if np.any(np.abs(xs[[2, 3, 5, 6]]) > 1e-6):
         raise EscapeError("the start must be in wings-level symmetric flight (sideslip, roll "
                           "and yaw rate, bank all 0): the escape is flown in the plane of "
@@ -568,11 +634,12 @@ def simulate_controls(model: Model, start: dict[str, np.ndarray], de: np.ndarray
     pp = np.asarray(start["p"], float)
     X = np.asarray(run(start["xs"], U, np.tile(pp[:, None], (1, n))))
     X = np.hstack([np.asarray(start["xs"], float)[:, None], X])
-    return _run_from_full(model, name, np.arange(n + 1) * node_s, X, U, pp)
+    return _run_from_full(model, name, np.arange(n + 1) * node_s, X, U, pp,
+                          icing_layer(model, start))
 
 
 def _run_from_full(model: Model, name: str, t: np.ndarray, X: np.ndarray, U: np.ndarray,
-                   p: np.ndarray) -> EscapeRun:
+                   p: np.ndarray, band: tuple[float, float] | None = None) -> EscapeRun:
     n1 = X.shape[1]
     Uf = np.hstack([U, U[:, -1:]])  # the last control held at the final sample
     P = np.tile(p[:, None], (1, n1))
@@ -580,7 +647,7 @@ def _run_from_full(model: Model, name: str, t: np.ndarray, X: np.ndarray, U: np.
     Y = np.asarray(model.out.map(n1)(X[:12], Uf, P))
     return EscapeRun(name, t, X[0], X[1], X[4], X[7], X[11], X[12],
                      0.5 * (Uf[0] + Uf[1]), 0.5 * (Uf[5] + Uf[6]), Y[_IY["alpha_stall"]],
-                     Y[_IY["n_z"]], (float(p[2]), float(p[3])),
+                     Y[_IY["n_z"]], band if band is not None else (float(p[2]), float(p[3])),
                      float(np.max(np.abs(X[[2, 3, 5, 6]]))))
 
 
@@ -608,6 +675,7 @@ def naive_strategies(model: Model, start: dict[str, np.ndarray], duration_s: flo
     xs0, u0, p = (np.asarray(start[k], float) for k in ("xs", "u", "p"))
     V0, th0, de0 = float(xs0[0]), float(xs0[7]), float(0.5 * (u0[0] + u0[1]))
     plant = plant_step(model, dt)
+    band = icing_layer(model, start)
     out = []
     for name, thr in (("full-throttle climb at the start speed", float(hi[5])),
                       ("idle descent at the start speed", float(lo[5]))):
@@ -629,8 +697,67 @@ def naive_strategies(model: Model, start: dict[str, np.ndarray], duration_s: flo
         if low.size:
             idx = idx[:max(int(low[0]) + 1, 2)]
         uu = Uu[:, np.minimum(idx, n - 1)]
-        out.append(_run_from_full(model, name, idx * dt, Z[:13, idx], uu[:, :-1], p))
+        out.append(_run_from_full(model, name, idx * dt, Z[:13, idx], uu[:, :-1], p, band))
     return out[0], out[1]
+
+
+def anti_ice_model(model: Model) -> Model:
+    """The same model with anti-ice on: no growth, available thrust x (1 - b) (the bleed)."""
+    from .ice_protection import bled_aircraft
+    from .symbolic_model import Model as _Model
+
+    if model.anti_ice:
+        return model
+    return _Model(bled_aircraft(model.unbled_aircraft), model.icing, model.icing_preset,
+                  model.control_icing, model.icing_model, model.weather, True,
+                  model.unbled_aircraft)
+
+
+def anti_ice_strategy(model: Model, start: dict[str, np.ndarray], duration_s: float = 300.0,
+                      dt: float = 0.02) -> EscapeRun:
+    """Turn anti-ice on at the start and hold the start's level flight, paying the bleed.
+
+    With anti-ice on the counter does not grow (in the cloud below 0 C it then neither grows
+    nor melts) and the available thrust is ``x (1 - b)``: the same level flight needs the
+    throttle ``thr0 / (1 - b)`` (thrust is linear in the throttle; the trim is otherwise the
+    same, the ice being the same). Flown with the naive strategies' speed hold on the elevator
+    (:func:`naive_strategies`) at that throttle, or at full throttle when it exceeds the limit
+    (then the aircraft cannot hold its altitude and sinks). Simulated in the ordinary RK4
+    simulation of :func:`anti_ice_model`, sampled every second.
+
+    Returns
+    -------
+    EscapeRun
+        Named with the bleed and the throttle it needs.
+    """
+    from .controllers import saturate
+    from .simulate import plant_step
+
+    m_ai = anti_ice_model(model)
+    b = float(model.unbled_aircraft.anti_ice_bleed)
+    lo, hi = m_ai.input_bounds()
+    xs0, u0, p = (np.asarray(start[k], float) for k in ("xs", "u", "p"))
+    V0, th0, de0 = float(xs0[0]), float(xs0[7]), float(0.5 * (u0[0] + u0[1]))
+    need = float(0.5 * (u0[5] + u0[6])) / (1.0 - b)
+    thr = min(need, float(hi[5]))
+    plant = plant_step(m_ai, dt)
+    z = ca.SX.sym("z", 14)
+    x = z[:13]
+    e = x[0] - V0
+    th_cmd = th0 + saturate(0.01 * e + 0.001 * z[13], -math.radians(15), math.radians(15))
+    de = saturate(de0 + 1.2 * (x[7] - th_cmd) + 0.5 * x[4], float(lo[0]), float(hi[0]))
+    u = ca.vertcat(de, de, 0, 0, 0, thr, thr)
+    step = ca.Function("anti_ice_step", [z], [ca.vertcat(plant(x, u, p), z[13] + dt * e), u])
+    n = int(round(duration_s / dt))
+    Z, Uu = step.mapaccum("anti_ice_run", n)(np.r_[xs0, 0.0])
+    Z = np.hstack([np.r_[xs0, 0.0][:, None], np.asarray(Z)])
+    Uu = np.asarray(Uu)
+    idx = np.arange(0, n + 1, max(1, int(round(1.0 / dt))))
+    uu = Uu[:, np.minimum(idx, n - 1)]
+    what = (f"anti-ice on, level at the start (bleed {b:g}: throttle {need:.3f})" if need <= hi[5]
+            else f"anti-ice on at full throttle (bleed {b:g}: level flight needs {need:.3f})")
+    return _run_from_full(m_ai, what, idx * dt, Z[:13, idx], uu[:, :-1], p,
+                          icing_layer(model, start))
 
 
 # --------------------------------------------------------------------------- the OCP
@@ -657,7 +784,10 @@ class _OCP:
         f, g = _functions(model, req)
         self.R = _radau(f, req.substeps).map(self.N)
         self.G = g.map(self.N)
-        self.band = (float(self.p[2]), float(self.p[3]))
+        self.band = icing_layer(model, start)
+        #: the switched counter's rate [min/min] at (h, V, t) for the guesses
+        self.rate = (None if model.weather.band_from_params
+                     else _rate_fn(model, np.asarray(self.p, float)))
         self.lo_u, self.hi_u = model.input_bounds()
 
     def solve(self, objective: str, guess: tuple[np.ndarray, np.ndarray, float],
@@ -765,8 +895,8 @@ def _resample(sol: _Solved, N: int) -> tuple[np.ndarray, np.ndarray, float]:
     return S, np.vstack([np.interp(tw, tw_src, row) for row in sol.W]), sol.T
 
 
-def _extend(sol: _Solved, N: int, horizon_s: float, band: tuple[float, float], melt: float
-            ) -> tuple[np.ndarray, np.ndarray, float]:
+def _extend(sol: _Solved, N: int, horizon_s: float, band: tuple[float, float], melt: float,
+            rate: Any = None) -> tuple[np.ndarray, np.ndarray, float]:
     """A fixed-horizon guess from a shorter free-time solution: level flight after its end."""
     t_src = np.linspace(0.0, sol.T, sol.S.shape[1])
     t = np.linspace(0.0, horizon_s, N + 1)
@@ -776,8 +906,8 @@ def _extend(sol: _Solved, N: int, horizon_s: float, band: tuple[float, float], m
     S[3, after] = S[1, after]
     ice = S[5].copy()
     for k in np.flatnonzero(after):
-        inside = band[0] <= S[4, k] <= band[1]
-        ice[k] = max(ice[k - 1] + (t[k] - t[k - 1]) / 60.0 * (1.0 if inside else -melt), 0.0)
+        ice[k] = max(ice[k - 1] + (t[k] - t[k - 1]) / 60.0 * _rate_at(
+            S[4, k], S[0, k], ice[k - 1], band, melt, rate), 0.0)
     S[5] = ice
     tw = 0.5 * (t[:-1] + t[1:])
     tw_src = 0.5 * (t_src[:-1] + t_src[1:])
@@ -830,6 +960,8 @@ def solve_escape(model: Model, request: EscapeRequest | None = None,
     runs: tuple[EscapeRun, ...] = ()
     if naive:
         runs = naive_strategies(model, start, req.horizon_s, h_floor_m=req.h_floor_m)
+        if not model.weather.band_from_params and not model.anti_ice:
+            runs += (anti_ice_strategy(model, start, req.horizon_s),)
     t0 = time.perf_counter()
     ocp = _OCP(model, req, start)
     # the exploratory solves (which exits are reachable, and a first path out) on a grid a
@@ -848,13 +980,15 @@ def solve_escape(model: Model, request: EscapeRequest | None = None,
             raise EscapeError(f"cannot leave the band downwards: {drop:.0f} m to descend, but "
                               f"{req.horizon_s:g} s at most {req.V_max_m_s:g} m/s and "
                               f"{req.gamma_max_deg:g} deg descend at most {most:.0f} m")
-        solves.append(ocp.solve("descend", _guess(req, ocp.s0, ocp.u0, band, melt, N),
+        solves.append(ocp.solve("descend", _guess(req, ocp.s0, ocp.u0, band, melt, N,
+                                                ice_rate=ocp.rate),
                                 "descend"))
         best = solves[-1]
     else:
         up = replace(req, objective="climb")
         target = band[1] + req.exit_margin_m
-        probe = coarse.solve("max-altitude", _guess(up, ocp.s0, ocp.u0, band, melt, coarse.N),
+        probe = coarse.solve("max-altitude", _guess(up, ocp.s0, ocp.u0, band, melt, coarse.N,
+                                                        ice_rate=ocp.rate),
                              "highest reachable altitude (coarse grid)")
         solves.append(probe)
         if abs(float(probe.S[4, -1]) - target) < 30.0 and coarse is not ocp:  # decide finely
@@ -875,7 +1009,7 @@ def solve_escape(model: Model, request: EscapeRequest | None = None,
             try:
                 down = replace(req, objective="descend")
                 fast = coarse.solve("descend-fast", _guess(down, ocp.s0, ocp.u0, band, melt,
-                                                           coarse.N, fast=True),
+                                                           coarse.N, fast=True, ice_rate=ocp.rate),
                                     "fastest descent out (coarse grid)")
                 solves.append(fast)
                 starts.append(("a descent", fast))
@@ -886,7 +1020,8 @@ def solve_escape(model: Model, request: EscapeRequest | None = None,
                 starts.append(("a climb", probe))
             for what, sv in starts:
                 try:
-                    cands.append(ocp.solve("min-ice", _extend(sv, N, req.horizon_s, band, melt),
+                    cands.append(ocp.solve("min-ice", _extend(sv, N, req.horizon_s, band, melt,
+                                                           ocp.rate),
                                            f"min-ice from {what}"))
                 except EscapeError:
                     if len(starts) == 1:
@@ -916,7 +1051,7 @@ def _evaluate(model: Model, req: EscapeRequest, start: dict[str, np.ndarray], so
     U[0] = U[1] = sol.W[0]
     U[5] = U[6] = sol.W[1]
     opt = _run_from_full(model, f"optimal ({req.objective})", np.arange(N + 1) * node, X, U,
-                         start["p"])
+                         start["p"], icing_layer(model, start))
     resim = simulate_controls(model, start, sol.W[0], sol.W[1], node,
                               name="re-simulated (RK4 0.02 s)")
     resim_s = simulate_controls(model, start, sol.W[0], sol.W[1], node, smooth_counter=req,
@@ -931,8 +1066,17 @@ def _evaluate(model: Model, req: EscapeRequest, start: dict[str, np.ndarray], so
     return opt, resim, err
 
 
+def _rate_at(h: float, V: float, t: float, band: tuple[float, float], melt: float,
+             rate: Any) -> float:
+    """The switched counter's rate [min/min]: the band's, or ``rate(h, V, t)`` (a weather)."""
+    if rate is not None:
+        return rate(h, V, t)
+    return 1.0 if band[0] <= h <= band[1] else -melt
+
+
 def _guess(req: EscapeRequest, s0: np.ndarray, u0: np.ndarray, band: tuple[float, float],
-           melt: float, N: int, fast: bool = False) -> tuple[np.ndarray, np.ndarray, float]:
+           melt: float, N: int, fast: bool = False, ice_rate: Any = None
+           ) -> tuple[np.ndarray, np.ndarray, float]:
     """States (6, N+1), controls (2, N) and a duration [s] to start IPOPT from.
 
     A smooth altitude ramp out of the band at the start speed and alpha (a 3 deg climb or an
@@ -958,8 +1102,8 @@ def _guess(req: EscapeRequest, s0: np.ndarray, u0: np.ndarray, band: tuple[float
     ice = np.empty(N + 1)
     ice[0] = t0
     for k in range(N):
-        inside = band[0] <= h[k] <= band[1]
-        ice[k + 1] = max(ice[k] + (t[k + 1] - t[k]) / 60.0 * (1.0 if inside else -melt), 0.0)
+        ice[k + 1] = max(ice[k] + (t[k + 1] - t[k]) / 60.0 * _rate_at(h[k], V0, ice[k], band,
+                                                                      melt, ice_rate), 0.0)
     S = np.vstack([np.full(N + 1, V0), np.full(N + 1, a0), q, th, h, ice])
     de0 = 0.5 * (u0[0] + u0[1])
     W = np.vstack([np.full(N, de0), np.full(N, 0.2 if down else 1.0)])

@@ -421,7 +421,9 @@ def ice_rate_expression(weather: Weather, h: Any, V: Any, t_min: Any, chord_m: f
         loss = weather.melt_rate_min_per_min + 0 * h
     else:
         loss = clear_air_loss_mm_min(V, T, p, chord_m, thickness_ratio, weather.rh_ice) / T_ICE_MM
-    has_ice = ca.if_else(t_min > 0, 1.0, 0.0)
+    # the loss stops at zero ice: a switch, or (smooth, for IPOPT) tanh(t / 0.005 min) as the
+    # band's smooth counter (casice.escape.smooth_ice_rate)
+    has_ice = ca.if_else(t_min > 0, 1.0, 0.0) if smooth_m is None else ca.tanh(t_min / 0.005)
     if weather.layers and all(c.rate_min_per_min is not None for c in weather.layers) \
             and smooth_m is None and weather.melt_rate_min_per_min is not None:
         # a prescribed band: exactly the pre-issue-24 counter (inside: grow; outside: melt)

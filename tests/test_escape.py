@@ -133,3 +133,69 @@ def test_cli_escape_error_is_one_line(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "cannot leave the band upwards" in err[-1]  # progress + error
     assert math.isfinite(1.0)
+
+
+# --------------------------------------------------------------------------- with a weather
+@pytest.fixture(scope="module")
+def freezing():
+    """The descent in the shipped weather with its freezing level at 2000 m (issue 24)."""
+    m = build_model("citation2", icing="all", weather="freezing_level_2000m")
+    st = escape_start(m, 2.5)  # the level-flight run in that weather, 4450 m
+    return m, st, solve_escape(m, EscapeRequest(objective="descend"), st)
+
+
+def test_escape_with_the_weather_stops_below_the_freezing_level_not_at_the_floor(freezing):
+    from casice.escape import icing_layer
+
+    m, st, res = freezing
+    fl = m.weather.freezing_level_m()
+    assert abs(fl - 2000.0) < 1.0  # ISA - 2 K: 0 C at 2000 m (geopotential: 2000.6 m)
+    lo, hi = icing_layer(m, st)
+    # the exits: the ice goes away below the freezing level (the 1 cm bisection), stops
+    # growing at the cloud top
+    assert abs(lo - fl) < 0.05 and abs(hi - 5000.0) < 0.05
+    o = res.optimal
+    h_end = o.h_m[-1]
+    # ends within the melting layer, 20 m (exit_margin_m) under the freezing level ...
+    assert fl - 20.0 - 1e-3 <= h_end < fl
+    rate = float(m.ice_rate(h_end, o.V_m_s[-1], o.t_ice_min[-1], st["p"]))
+    assert rate < 0.0  # ... where the ice melts
+    # ... and does not dive: the thesis band's descent goes to 180 m, this one stays 1800 m up
+    assert o.h_m.min() >= h_end - 1e-3 and h_end > res.request.h_floor_m + 1800.0
+    viol = constraint_violations(m, res)
+    assert viol["terminal_m"] <= 1e-3 and viol["stall_margin_rad"] <= 1e-7
+
+
+def test_escape_with_the_weather_resimulates_within_the_collocation_error(freezing):
+    # the RK4 plant (0.02 s, switched counter and cloud edges) against the collocation: the
+    # same bounds as the thesis band's escape (integrator and smoothing errors)
+    e = freezing[2].resim_error
+    assert e["V_m_s"] < 0.02 and e["alpha_deg"] < 0.1 and e["h_m"] < 0.5
+    assert e["t_ice_min"] < 0.005 and e["lateral_max_rad"] < 1e-12
+
+
+def test_anti_ice_strategy_pays_the_bleed_as_an_independent_trim_says(freezing):
+    from casice.escape import anti_ice_model
+    from casice.trim import trim
+
+    m, st, res = freezing
+    ai = res.naive[-1]
+    assert ai.name.startswith("anti-ice on, level")
+    # no growth with anti-ice on (in the cloud below 0 C nothing melts either), level flight
+    assert abs(ai.t_ice_min[-1] - st["xs"][12]) < 1e-12
+    assert abs(ai.h_m[-1] - ai.h_m[0]) < 2.0
+    # the throttle it flies is the bled aircraft's level trim at the start (IPOPT, thrust
+    # x (1 - b)): the name rounds it to 3 decimals, and the start's autothrottle lags the
+    # trim by about 1e-4
+    need = float(ai.name.split("throttle ")[1].rstrip(")"))
+    tr = trim(anti_ice_model(m), altitude_m=float(st["xs"][11]), speed_m_s=float(st["xs"][0]),
+              t_ice_min=float(st["xs"][12]))
+    assert abs(float(tr.u[5]) - need) < 1e-3
+
+
+def test_cli_escape_bad_weather_is_one_line(capsys):
+    from casice.cli import main
+
+    assert main(["escape", "--weather", "no_such_weather", "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].count("--weather") == 1 and "no_such_weather" in err[0]

@@ -31,6 +31,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--objective", default=d.objective, choices=tuple(OBJECTIVES),
                    help="min-ice (least final ice time, default), descend (leave downwards "
                         "losing the least altitude), climb (leave upwards in the least time)")
+    p.add_argument("--weather", default=None, metavar="NAME|FILE",
+                   help="plan in this weather (shipped name, e.g. freezing_level_2000m, or a "
+                        "weather .toml file): its cloud tops and freezing level are the exits "
+                        "and an anti-ice strategy (bleed paid) joins the comparison; default "
+                        "the thesis band")
     p.add_argument("--scenario", default="level_flight_icing", metavar="NAME|FILE",
                    help="scenario whose run gives the start state (default level_flight_icing)")
     p.add_argument("--start-ice", default=2.5, metavar="MIN",
@@ -89,7 +94,18 @@ def validate(args: argparse.Namespace) -> None:
         raise CliError(f"--horizon {args.horizon:g} s must be a whole number of --node "
                        f"{args.node:g} s, 2 to 5000 of them")
     load_scenario(args.scenario)
+    if args.weather is not None:
+        args._weather = _load_weather(args.weather)
     check_out_dir(args.out)
+
+
+def _load_weather(name: str):
+    from ..weather import WeatherDataError, load_weather
+
+    try:
+        return load_weather(name)
+    except WeatherDataError as exc:
+        raise CliError(f"--weather: {exc}") from None
 
 
 def _fmt(v: object, spec: str) -> str:
@@ -135,6 +151,7 @@ def _run(args: argparse.Namespace) -> int:
         comparison_rows,
         constraint_violations,
         escape_start,
+        icing_layer,
         solve_escape,
     )
 
@@ -143,11 +160,25 @@ def _run(args: argparse.Namespace) -> int:
                         stall_margin_deg=args.stall_margin, n_min_g=args.n_min,
                         n_max_g=args.n_max, gamma_max_deg=args.gamma_max,
                         V_max_m_s=args.speed_max)
-    model = build_model_from_args(args)
+    wx = getattr(args, "_weather", None)
+    if wx is None:
+        model = build_model_from_args(args)
+    else:
+        from ..symbolic_model import build_model
+
+        model = build_model(args.aircraft, icing=args.icing,
+                            control_icing=not args.no_control_icing,
+                            icing_model=args.icing_model, beyond_severe=args.beyond_severe,
+                            weather=wx)
     print(f"casice escape: {model.describe()}; start from {args.scenario} at "
-          f"{args.start_ice:g} min of ice", file=sys.stderr)
+          f"{args.start_ice:g} min of ice"
+          + (f"; weather {wx.name}" if wx is not None else ""), file=sys.stderr)
     try:
         start = escape_start(model, args.start_ice, args.scenario)
+        layer = icing_layer(model, start)
+        if wx is not None:
+            print(f"  the escape leaves {layer[0]:.0f}-{layer[1]:.0f} m (below: the ice "
+                  "goes away; above: it stops growing)", file=sys.stderr)
         res = solve_escape(model, req, start)
     except EscapeError as exc:
         raise CliError(str(exc)) from None
@@ -167,6 +198,8 @@ def _run(args: argparse.Namespace) -> int:
     atomic_write_text(out / "optimal.csv", buf.getvalue())
     atomic_write_text(out / "comparison.md", table_markdown(rows))
     summary = {"objective": req.objective, "status": res.status,
+               "weather": None if wx is None else wx.name,
+               "layer_m": list(layer),
                "iterations": res.iterations, "solve_s": res.solve_s, "build_s": res.build_s,
                "duration_s": res.duration_s,
                "solves": [{"what": w, "status": s, "iterations": i, "solve_s": t}
