@@ -16,6 +16,7 @@ from .codegen import CodegenResult, CompiledModel, build_cached
 
 __all__ = [
     "DEFAULT_SCRIPT",
+    "ICE_COMMANDS",
     "PILOT_LOG_COLUMNS",
     "PacingStats",
     "PilotedReport",
@@ -29,6 +30,10 @@ __all__ = [
     "run_scenario_realtime",
     "write_pilot_log",
 ]
+
+
+#: Ice-protection commands of the live loop (``--commands``), besides the failure labels.
+ICE_COMMANDS: tuple[str, ...] = ("anti-ice on", "anti-ice off", "boots")
 
 
 @dataclass(frozen=True)
@@ -442,7 +447,7 @@ def run_plant_realtime(model: Any, *, duration_s: float = 20.0, dt: float = 0.02
 
 # --------------------------------------------------------------------------- live pilot
 #: Leading columns of a pilot log (:func:`write_pilot_log`); one ``trigger:<failure>`` column
-#: per failure follows.
+#: per failure follows, then the ice-protection switches (:data:`casice.simext.ICE_SWITCH_NAMES`).
 PILOT_LOG_COLUMNS: tuple[str, ...] = ("k", "t_s", "de_rad", "da_rad", "dr_rad", "thr_L",
                                       "thr_R")
 
@@ -582,7 +587,11 @@ def run_piloted_realtime(scenario: Any, *, controls: Any = None, fg: Any = None,
     triggers : dict, optional
         Failure label -> simulated time [s] at which the loop triggers it.
     commands : queue.Queue, optional
-        Failure labels to trigger as soon as they arrive (e.g. typed by the user).
+        Commands applied as soon as they arrive (e.g. typed by the user): a failure label
+        triggers that failure; ``anti-ice on`` / ``anti-ice off`` switch the anti-ice (no
+        growth, thrust x (1 - b)); ``boots`` inflates the de-ice boots once (the counter drops
+        to the scenario's boot residual, default 0.2; nothing with a failed boot). See
+        :data:`ICE_COMMANDS`.
     mapping : StickMapping, optional
         Default :meth:`StickMapping.for_trim` of the trim.
     cache_dir : str or Path, optional
@@ -656,7 +665,10 @@ def run_piloted_realtime(scenario: Any, *, controls: Any = None, fg: Any = None,
     events: list[str] = []
     every = max(1, int(round(progress_every_s / cl.dt)))
     st: dict[str, Any] = {"stop": "completed", "k": 0, "last": np.zeros(5), "last_k": -1,
-                          "failsafe": False, "held": 0, "fired": set()}
+                          "failsafe": False, "held": 0, "fired": set(), "anti_ice": False,
+                          "boot": False}
+    i_ai = info.control_names.index("switch:anti_ice")
+    i_boot = info.control_names.index("switch:boot_inflate")
 
     def note(text: str) -> None:
         events.append(text)
@@ -672,6 +684,25 @@ def run_piloted_realtime(scenario: Any, *, controls: Any = None, fg: Any = None,
             st["fired"].add(name)
             note(f"t = {t:.2f} s: failure {name!r} triggered")
         c[5 + labels.index(name)] = 1.0
+
+    def command(text: str, t: float, c: np.ndarray) -> None:
+        key = " ".join(text.lower().replace("_", "-").split())
+        if key in ("anti-ice on", "anti-ice off"):
+            on = key.endswith("on")
+            if model.anti_ice:
+                note(f"t = {t:.2f} s: anti-ice is on for the whole scenario "
+                     "([ice_protection] anti_ice = 'on'); command ignored")
+            elif on != st["anti_ice"]:
+                st["anti_ice"] = on
+                note(f"t = {t:.2f} s: anti-ice {'on' if on else 'off'}")
+        elif key == "boots":
+            st["boot"] = True
+            note(f"t = {t:.2f} s: de-ice boots inflated")
+        elif text in labels:
+            trigger(text, t, c)
+        else:
+            note(f"t = {t:.2f} s: unknown command {text!r} (failures: "
+                 f"{', '.join(labels) or 'none'}; or {', '.join(ICE_COMMANDS)})")
 
     def frame(k: int) -> bool:
         t = k * cl.dt
@@ -700,9 +731,12 @@ def run_piloted_realtime(scenario: Any, *, controls: Any = None, fg: Any = None,
         if commands is not None:
             while True:
                 try:
-                    trigger(str(commands.get_nowait()).strip(), t, c)
+                    command(str(commands.get_nowait()).strip(), t, c)
                 except _queue.Empty:
                     break
+        c[i_ai] = 1.0 if st["anti_ice"] else 0.0
+        if st["boot"]:  # one frame: one inflation
+            c[i_boot], st["boot"] = 1.0, False
         kk.value = float(k)
         if step_fn(rows_z[k], pk, rows_c[k], rows_z[k + 1], rows_u[k]):
             st["stop"] = f"generated step failed at t = {t:.2f} s"

@@ -27,7 +27,7 @@ the engine lag and the ice counter; then the filters, generators and latches adv
 Function keeps its signature ``(z, k) -> (z_next, u)``; ``u`` is what the actuators apply (jammed
 surfaces, the engines' lagged thrust fractions), so outputs and Jacobians along a run see the
 aircraft as flown. The piloted step ``casice_piloted_step(z, k, c)`` adds the live inputs ``c``
-(:data:`PILOT_NAMES`, then one trigger per failure).
+(:data:`PILOT_NAMES`, then one trigger per failure, then :data:`ICE_SWITCH_NAMES`).
 """
 
 from __future__ import annotations
@@ -43,12 +43,18 @@ from .abnormal import Extensions, FailureSpec
 from .atmosphere import G0_M_S2, isa
 from .symbolic_model import DIST_NAMES, INPUT_NAMES, Model, relative_air
 
-__all__ = ["PILOT_NAMES", "ExtensionInfo", "LoopExtension"]
+__all__ = ["ICE_SWITCH_NAMES", "PILOT_NAMES", "ExtensionInfo", "LoopExtension"]
 
 #: Live pilot inputs (increments on the scenario's inputs, like its pilot inputs): elevator
 #: [rad] (both halves, trailing edge down positive), aileron [rad] (da_L = +da, da_R = -da,
 #: positive rolls right), rudder [rad] (trailing edge left positive), throttles [-].
 PILOT_NAMES: tuple[str, ...] = ("de", "da", "dr", "thr_L", "thr_R")
+
+#: Live ice-protection switches, the last inputs of the piloted step's ``c`` (issue 24):
+#: ``switch:anti_ice`` (1: anti-ice on, no growth and the bleed's thrust x (1 - b); the loop
+#: holds it while on) and ``switch:boot_inflate`` (1 for one frame: the boots inflate once
+#: and the counter drops to the boots' residual fraction; a manual single cycle).
+ICE_SWITCH_NAMES: tuple[str, ...] = ("switch:anti_ice", "switch:boot_inflate")
 
 _SURF = {"de_L": (0,), "de_R": (1,), "da_L": (2,), "da_R": (3,), "dr": (4,), "de": (0, 1),
          "da": (2, 3)}
@@ -66,7 +72,7 @@ class ExtensionInfo:
         The turbulence parameters in effect (frozen at the trim condition).
     control_names : tuple of str
         Names of the ``c`` input of the piloted step: :data:`PILOT_NAMES`, then
-        ``trigger:<failure label>``.
+        ``trigger:<failure label>``, then :data:`ICE_SWITCH_NAMES`.
     failure_labels : tuple of str
         Failure labels, in ``c`` order.
     h_ref_m : float
@@ -133,7 +139,7 @@ class LoopExtension:
             names += ["icedet_ratio", "icedet_s"]
         self.state_names: tuple[str, ...] = tuple(names)
         self.control_names: tuple[str, ...] = PILOT_NAMES + tuple(
-            f"trigger:{f.label}" for f in self.failures)
+            f"trigger:{f.label}" for f in self.failures) + ICE_SWITCH_NAMES
         self.c = ca.SX.sym("c", len(self.control_names))
         self.uses_dist = any(v is not None for v in (spec.wind, spec.turbulence, spec.gust,
                                                      spec.ice_mass))

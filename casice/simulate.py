@@ -438,10 +438,20 @@ def build_closed_loop(model: Model, scenario: Scenario | str, dt: float | None =
     ext_next: list[Any] = []
     prot_next: list[Any] = []
     u_plant = u
-    if auto_ai:  # anti-ice on after the detector trips: its bleed scales the thrust (linear
-        # in the throttle, so thr (1 - b) is T (1 - b) exactly)
+    ai_on: Any = None  # anti-ice on (0/1): the detector's latch, or the live switch
+    if auto_ai:
         on = z[ix["anti_ice_on"]]
-        keep = 1.0 - model.unbled_aircraft.anti_ice_bleed * on
+        ai_on = on
+    sw_boot: Any = None
+    if ext is not None:  # the live switches (casice.simext.ICE_SWITCH_NAMES; 0 when unpiloted)
+        cn = ext.control_names
+        sw_boot = ext.c[cn.index("switch:boot_inflate")]
+        if not model.anti_ice:  # (a model built with anti-ice on has it on already)
+            sw_ai = ext.c[cn.index("switch:anti_ice")]
+            ai_on = sw_ai if ai_on is None else ca.fmax(ai_on, sw_ai)
+    if ai_on is not None:  # anti-ice on: its bleed scales the thrust (linear in the
+        # throttle, so thr (1 - b) is T (1 - b) exactly)
+        keep = 1.0 - model.unbled_aircraft.anti_ice_bleed * ai_on
         u_plant = ca.vertcat(u[:5], u[5] * keep, u[6] * keep)
     if ext is not None:  # --- simext: failures, engine lag and disturbances in the plant step
         xs_next, u_ext, ext_next = ext.plant_step(u_plant, p)
@@ -449,18 +459,23 @@ def build_closed_loop(model: Model, scenario: Scenario | str, dt: float | None =
     else:
         plant = plant_step(model, dt)
         xs_next = plant(z[:13], u_plant, p)
-    if prot is not None:
+    if prot is not None or ai_on is not None or sw_boot is not None:
         from .accretion import T_ICE_MM
-        from .ice_protection import boot_shed
+        from .ice_protection import BootSpec, boot_shed
 
         t_next = xs_next[12]
-        if auto_ai:  # no growth once on (melting goes on); the detector trips on the ice
-            t_next = ca.if_else(on > 0.5, ca.fmin(t_next, t_ice), t_next)
+        if ai_on is not None:  # no growth while on (melting goes on)
+            t_next = ca.if_else(ai_on > 0.5, ca.fmin(t_next, t_ice), t_next)
+        if auto_ai:  # the detector trips on the accreted ice, and latches
             prot_next.append(ca.if_else(ca.logic_or(on > 0.5,
                                                     t_ice * T_ICE_MM >= prot.detector_mm),
                                         1.0, 0.0))
-        if prot.boots is not None:
-            t_next = boot_shed(prot.boots, t, dt, t_next)
+        boots = prot.boots if prot is not None else None
+        if boots is not None:
+            t_next = boot_shed(boots, t, dt, t_next)
+        live = boots if boots is not None else BootSpec()
+        if sw_boot is not None and not live.failed:  # a manual inflation (the live switch)
+            t_next = ca.if_else(sw_boot > 0.5, live.residual * t_next, t_next)
         xs_next = ca.vertcat(xs_next[:12], t_next)
     z_next = ca.vertcat(xs_next, *ctrl_next, *latch_next, *prot_next, *ext_next)
     if ext is None:

@@ -251,7 +251,8 @@ def test_live_stick_flies_the_offline_trajectory_and_holds_through_lost_packets(
     # the pilot log round trip (casice simulate --pilot-log)
     p = write_pilot_log(tmp_path / "pilot.csv", rep, 0.02)
     c, names, dt = read_pilot_log(p)
-    assert np.array_equal(c, rep.c_log) and names[-1] == "trigger:rudder_jam" and dt == 0.02
+    assert np.array_equal(c, rep.c_log) and names[-3] == "trigger:rudder_jam" and dt == 0.02
+    assert names[-2:] == ("switch:anti_ice", "switch:boot_inflate")  # issue 24's switches
 
 
 @needs_cc

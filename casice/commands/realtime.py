@@ -78,8 +78,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="trigger the scenario's failure NAME at simulated time T [s] "
                         "(repeatable)")
     g.add_argument("--commands", action="store_true",
-                   help="read failure names from standard input while flying (one per line) "
-                        "and trigger them")
+                   help="read commands from standard input while flying (one per line): a "
+                        "failure name triggers it; 'anti-ice on', 'anti-ice off' switch the "
+                        "anti-ice (bleed included); 'boots' inflates the de-ice boots once")
     g.add_argument("--record", default=None, metavar="CSV",
                    help="write the inputs applied each frame, for casice simulate SCENARIO "
                         "--pilot-log CSV")
