@@ -514,6 +514,19 @@ class IcingModel:
                else min(self.params.t_severe_min, self.params.t_model_max_min))
         return ca.fmin(ca.fmax(t_min, 0.0), top)
 
+    def eta(self, t_min: Any) -> Any:
+        """Bragg's icing severity eta at ice time ``t_min`` [min] (the eta-k set; issue 24).
+
+        ``eta = eta_final t_lin / t_transient`` (the ramp the factors ``1 + eta k'`` use, with
+        the same hold of :meth:`t_linear`), so that a weather's counter rate gives eta's:
+        ``d eta/d t = (eta_final / t_transient) d t_ice/d t``. None for a linear-time set (the
+        thesis model has no eta).
+        """
+        p = self.params
+        if p.model != "eta_k":
+            return None
+        return p.eta_final * self.t_linear(t_min) / p.t_transient_min
+
     def drag_alpha_shape(self, alpha_deg: Any) -> Any:
         """The alpha term s(alpha) of kD [deg^2] (icing spec 2.4, revised).
 

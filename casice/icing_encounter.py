@@ -50,6 +50,8 @@ class EncounterPoint:
     t_level_flight_lost_min: float | None
     t_level_flight_lost_anti_ice_min: float | None
     stall_margin_deg: float | None
+    eta_per_min: float | None = None
+    eta_at_level_flight_lost: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (the issue's keys first)."""
@@ -68,6 +70,8 @@ class EncounterPoint:
             "t_ice_level_loss_min": self.t_ice_level_loss_min,
             "t_ice_level_loss_bleed_min": self.t_ice_level_loss_bleed_min,
             "anti_ice_bleed": self.anti_ice_bleed,
+            "eta_per_min": self.eta_per_min,
+            "eta_at_level_flight_lost": self.eta_at_level_flight_lost,
             "K0": a["K0"], "K": a["K"], "Re_d": a["Re_d"], "lambda_ratio": a["lambda_ratio"],
             "h_c_W_m2K": a["h_c_W_m2K"],
             "condition": {"speed_m_s": self.speed_m_s, "altitude_m": self.altitude_m,
@@ -143,6 +147,13 @@ def weather_encounter(weather: Weather, speed_m_s: float, altitude_m: float,
             margin = math.degrees(float(y["stall_margin"]))
         except TrimError:
             margin = None
+    eta_rate = eta_lost = None
+    if m_off.icing.eta(0.0) is not None:  # Bragg's eta (the eta-k set): its rate in this
+        # weather (held at its final value past t_linear's hold) and its value at the loss
+        pi = m_off.icing.params
+        eta_rate = pi.eta_final / pi.t_transient_min * rate
+        if t_loss is not None:
+            eta_lost = float(m_off.icing.eta(t_loss))
     return EncounterPoint(speed_m_s, altitude_m, T - 273.15, lwc, mvd, acc,
                           intensity_word(acc["ice_rate_mm_min"]), ac.anti_ice_bleed, t_loss,
-                          t_loss_b, lost, lost_ai, margin)
+                          t_loss_b, lost, lost_ai, margin, eta_rate, eta_lost)

@@ -293,3 +293,22 @@ def test_encounter_json_at_the_issue_condition(capsys):
         d["t_ice_level_loss_min"] / d["ice_rate_min_per_min"])
     assert main(["encounter", "--lwc", "0.5", "--mvd", "20"]) == 2
     assert "missing --sat" in capsys.readouterr().err
+
+
+def test_bragg_eta_is_an_output_for_the_eta_k_set():
+    from casice.icing_encounter import point_weather, weather_encounter
+
+    wx = point_weather(0.5, 20.0, -10.0)
+    e = weather_encounter(wx, 125.0, 4450.0, build_model(icing_model="bragg2000"))
+    # the shipped eta-k set (Bragg et al. 2000 via the UIUC FDM): eta_final 0.0675 reached
+    # after t_transient 5 min of ice time, so eta grows at 0.0675/5 per minute of ice time
+    assert e.eta_per_min == pytest.approx(0.0675 / 5.0 * e.accretion["ice_rate_min_per_min"],
+                                          rel=1e-12)
+    if e.t_ice_level_loss_min is not None:
+        t = min(e.t_ice_level_loss_min, 5.0)
+        assert e.eta_at_level_flight_lost == pytest.approx(0.0675 * t / 5.0, rel=1e-12)
+    d = e.to_dict()
+    assert "eta_per_min" in d and "eta_at_level_flight_lost" in d
+    # the thesis model has no eta
+    e0 = weather_encounter(wx, 125.0, 4450.0)
+    assert e0.eta_per_min is None and e0.to_dict()["eta_at_level_flight_lost"] is None

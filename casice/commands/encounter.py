@@ -101,4 +101,8 @@ def run(args: argparse.Namespace) -> int:
           f"{_fmt(e.t_level_flight_lost_anti_ice_min, 'min', 'never lost (no growth)')}; "
           f"the bled aircraft would lose it at ice time "
           f"{_fmt(e.t_ice_level_loss_bleed_min, 'min')}")
+    if e.eta_per_min is not None:
+        print(f"  Bragg's eta (icing model {model.icing_model}): {e.eta_per_min:.4f} per minute "
+              f"in this cloud; {_fmt(e.eta_at_level_flight_lost, '', 'never reached')} "
+              "when level flight is lost")
     return 0
