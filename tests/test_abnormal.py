@@ -109,7 +109,9 @@ def test_without_tables_the_closed_loop_is_unchanged(citation):
     z = cl.z0 + 1e-3
     for k in (0.0, 7.0):
         a, b = cl.step(z, k), pl.step(z, k)
-        c = pl.piloted(z, k, np.zeros(5))
+        # the 5 pilot increments and the two ice-protection switches (issue 24), all off
+        assert pl.extension.control_names[5:] == ("switch:anti_ice", "switch:boot_inflate")
+        c = pl.piloted(z, k, np.zeros(7))
         for i in range(2):
             assert np.array_equal(np.asarray(a[i]), np.asarray(b[i]))
             assert np.array_equal(np.asarray(a[i]), np.asarray(c[i]))
