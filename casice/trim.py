@@ -44,6 +44,7 @@ __all__ = [
     "TrimResult",
     "TrimSettings",
     "Trimmer",
+    "detached",
     "max_exposure",
     "trim",
     "trim_fallback",
@@ -1324,11 +1325,29 @@ def trim_sweep(model: Model | Trimmer, vary: str = "t_ice_min",
             prev = r
             out.append(r)
         except TrimError as exc:
-            out.append(exc)
+            out.append(detached(exc))
             prev = exc if exc.z_relaxed is not None else prev
         if progress:
             progress(i + 1, len(vals))
     return out
+
+
+def detached(exc: BaseException) -> BaseException:
+    """``exc`` without its traceback (and those of the exceptions it was raised from), to be
+    kept as a result.
+
+    A caught exception's traceback holds the frames it passed through, and their locals: a
+    sweep that keeps its infeasible points' :class:`TrimError` objects kept every frame of
+    every solve alive, and with them results the caller had long dropped (the explorer's
+    workers grew by about 0.8 MB per configuration whatever their cache sizes).
+    """
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        e.__traceback__ = None
+        e = e.__cause__ or e.__context__
+    return exc
 
 
 @dataclass(frozen=True)
@@ -1358,7 +1377,7 @@ def max_exposure(model: Model | Trimmer, *, t_hi: float | None = None, tol_min: 
         try:
             return tr.solve(pos[0], pos[1], t, man, warm_start=ws, **base)
         except TrimError as exc:
-            return exc
+            return detached(exc)
 
     lo_r = attempt(0.0, None)
     if isinstance(lo_r, TrimError):

@@ -64,6 +64,7 @@ from .trim import (
     _fallback_error,
     _guess_batch,
     _TrimCore,
+    detached,
 )
 
 __all__ = [
@@ -562,7 +563,7 @@ def _single(tr: Trimmer, pts: _Points, i: int, out: _Solved) -> None:
     try:
         r = tr.solve_condition(c)
     except TrimError as exc:
-        out.single[i] = exc
+        out.single[i] = detached(exc)
         out.status[i] = _ST_LIMIT if exc.z_relaxed is not None else _ST_NO_EQ
         if exc.z_relaxed is not None:
             out.z[i] = exc.z_relaxed

@@ -29,6 +29,7 @@ __all__ = [
     "free_port",
     "move_slider",
     "running_app",
+    "running_server",
     "wait_for_panels",
 ]
 
@@ -88,6 +89,16 @@ def running_app(args: Sequence[str] = (), timeout_s: float = 180.0,
 
     The process is stopped (SIGTERM, then SIGKILL) on exit.
     """
+    with running_server(args, timeout_s, log_path) as (url, _proc):
+        yield url
+
+
+@contextlib.contextmanager
+def running_server(args: Sequence[str] = (), timeout_s: float = 180.0,
+                   log_path: str | Path | None = None
+                   ) -> Iterator[tuple[str, subprocess.Popen]]:
+    """:func:`running_app`, yielding ``(url, process)`` (the process's id is the server's:
+    with ``--serve`` the gunicorn master, whose children are the workers)."""
     port = free_port()
     cmd = [sys.executable, "-m", "casice.cli", "explore", "--host", "127.0.0.1", "--port",
            str(port), *args]
@@ -108,7 +119,7 @@ def running_app(args: Sequence[str] = (), timeout_s: float = 180.0,
             if time.monotonic() > t_end:
                 raise RuntimeError(f"casice explore did not answer on {url} in {timeout_s} s")
             time.sleep(0.25)
-        yield url
+        yield url, proc
     finally:
         proc.terminate()
         try:

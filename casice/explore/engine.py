@@ -91,7 +91,12 @@ class LruCache:
                 if key in self._data:
                     self._data.move_to_end(key)
                     return self._data[key]
-            value = compute()  # an exception leaves nothing cached
+            try:
+                value = compute()  # an exception leaves nothing cached
+            except BaseException:
+                with self._lock:  # nor a lock: a failing key must not grow the table
+                    self._locks.pop(key, None)
+                raise
             with self._lock:
                 self._data[key] = value
                 self._data.move_to_end(key)
@@ -341,7 +346,7 @@ class Engine:
         and the loss of trim (:func:`casice.trim.max_exposure`)."""
 
         def compute() -> tuple[np.ndarray, list[Any], list[Any], Any]:
-            from ..trim import TrimError, max_exposure, trim_sweep
+            from ..trim import TrimError, detached, max_exposure, trim_sweep
 
             e = self.model_entry(cfg)
             grid = ice_grid(e.model.t_model_max_min)
@@ -363,7 +368,7 @@ class Engine:
                                 cfg.altitude_m, cfg.speed_m_s, float(t), cfg.maneuver,
                                 fallback=cfg.fallback, reason=r, warm_start=prev, **kw)
                         except TrimError as exc:
-                            fallbacks[i] = exc
+                            fallbacks[i] = detached(exc)
                         else:
                             fallbacks[i] = prev = fb
             return grid, res, fallbacks, exp

@@ -14,7 +14,11 @@ import webbrowser
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["build", "is_loopback", "run_dev", "run_gunicorn", "warm"]
+__all__ = ["MAX_REQUESTS", "build", "is_loopback", "run_dev", "run_gunicorn", "warm"]
+
+
+#: Requests a gunicorn worker serves before it is replaced by a fresh fork of the master.
+MAX_REQUESTS = 2000
 
 
 def is_loopback(host: str) -> bool:
@@ -77,7 +81,12 @@ def run_gunicorn(app: Any, host: str, port: int, workers: int = 4, timeout_s: in
             opts = {"bind": f"{_url_host(host)}:{port}", "workers": int(workers),
                     "worker_class": "sync", "timeout": int(timeout_s), "preload_app": True,
                     "accesslog": None, "errorlog": "-", "loglevel": "warning",
-                    "graceful_timeout": 5}
+                    "graceful_timeout": 5,
+                    # a worker is replaced (forked again from the warm master) after this
+                    # many requests: whatever a library keeps, a worker's memory stays
+                    # within its caches' bound (the jitter keeps them from all restarting
+                    # at once)
+                    "max_requests": MAX_REQUESTS, "max_requests_jitter": MAX_REQUESTS // 10}
             for k, v in opts.items():
                 self.cfg.set(k, v)
 
