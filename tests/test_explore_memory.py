@@ -75,3 +75,31 @@ def test_small_load_run_has_no_server_errors():
     server_errors = [e for e in res["error_samples"] if "timed out" not in e]
     assert not server_errors, server_errors
     assert before["processes"] == after["processes"] == 3  # the master and 2 workers
+
+
+def test_workers_share_the_envelopes_they_compute(tmp_path):
+    """gunicorn's workers each had their own envelope cache: a new configuration's envelope
+    (seconds of trims) was computed once per worker. Through the shared folder the second
+    engine reads the first one's, builds no model, and gets the same numbers."""
+    import math
+
+    from casice.explore.config import ExploreConfig, parse_config
+    from casice.explore.engine import AircraftRegistry, Engine
+
+    reg = AircraftRegistry()
+    a, b = Engine(reg, shared_dir=tmp_path), Engine(reg, shared_dir=tmp_path)
+    cfg = parse_config({**ExploreConfig().to_dict(), "altitude_m": 3000.0}, reg.keys)
+    env_a = a.envelope(cfg)
+    assert len(list(tmp_path.glob("envelope-*.json"))) == 1
+    env_b = b.envelope(cfg)
+    assert len(b._models) == 0  # read, not computed
+    for p, q in zip(env_a, env_b, strict=True):
+        for f in ("altitude_m", "t_ice_min", "v_min_m_s", "v_max_m_s", "alpha_stall_deg"):
+            x, y = getattr(p, f), getattr(q, f)
+            assert (math.isnan(x) and math.isnan(y)) or x == y, f  # bit for bit
+        assert (p.v_min_limit, p.v_max_limit, p.low_pocket) == (q.v_min_limit, q.v_max_limit,
+                                                                q.low_pocket)
+    f = next(tmp_path.glob("envelope-*.json"))
+    f.write_text('{"key": "another", "points": []}')  # foreign or damaged: computed again
+    c = Engine(reg, shared_dir=tmp_path)
+    assert len(c.envelope(cfg)) == len(env_a) and len(c._models) == 1

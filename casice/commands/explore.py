@@ -42,12 +42,19 @@ def run(args: argparse.Namespace) -> int:
     if missing is not None:
         print(EXTRA_HINT + f" ({missing} is not installed)", file=sys.stderr)
         return 2
-    from ..explore.server import build, is_loopback, run_dev, run_gunicorn, warm
+    from ..explore.server import (
+        build,
+        is_loopback,
+        remove_shared,
+        run_dev,
+        run_gunicorn,
+        warm,
+    )
 
     if not is_loopback(args.host):
         print(f"casice explore: warning: binding {args.host}, not loopback: anyone who can "
               "reach this address can use the app (it has no authentication)", file=sys.stderr)
-    app, engine = build(args.aircraft)
+    app, engine = build(args.aircraft, shared=args.serve)
     print("casice explore: precomputing the default configuration ...", file=sys.stderr)
     warm(engine, envelope=args.serve)
     host = f"[{args.host}]" if ":" in args.host else args.host
@@ -55,7 +62,11 @@ def run(args: argparse.Namespace) -> int:
     server = f"gunicorn, {args.workers} workers" if args.serve else "development server"
     print(f"casice explore: {url} ({server}; Ctrl-C stops it)", flush=True)
     if args.serve:
-        run_gunicorn(app, args.host, args.port, workers=args.workers, open_browser=args.open)
+        try:
+            run_gunicorn(app, args.host, args.port, workers=args.workers,
+                         open_browser=args.open)
+        finally:
+            remove_shared(engine)
     else:
         run_dev(app, args.host, args.port, open_browser=args.open)
     return 0

@@ -53,6 +53,12 @@ def ice_grid(t_max_min: float, step_min: float = ICE_STEP_MIN) -> np.ndarray:
     return np.round(np.arange(n + 1) * step_min, 10)
 
 
+#: The envelope cache shared by gunicorn's workers (files in one temporary folder): at most
+#: this many entries (about 3 kB each) and this size of one file [bytes].
+MAX_SHARED_FILES = 4096
+MAX_SHARED_BYTES = 1 << 20
+
+
 class LruCache:
     """A bounded, thread-safe cache that computes each key once.
 
@@ -318,8 +324,9 @@ class Engine:
     """
 
     def __init__(self, registry: AircraftRegistry, max_models: int = 8,
-                 max_trajectories: int = 32):
+                 max_trajectories: int = 32, shared_dir: str | Path | None = None):
         self.registry = registry
+        self.shared_dir = None if shared_dir is None else Path(shared_dir)
         self._models = LruCache(max_models)
         self._trim_cache = LruCache(max_trajectories)
         self._traj = LruCache(max_trajectories)
@@ -437,16 +444,68 @@ class Engine:
         (:func:`casice.envelope.speed_envelope`); a few seconds per configuration.
         """
 
+        key = cfg.model_key() + (cfg.altitude_m,)
+
         def compute() -> list[Any]:
             from ..envelope import speed_envelope
 
+            shared = self._shared_envelope(key)
+            if shared is not None:
+                return shared
             e = self.model_entry(cfg)
             ts = ice_grid(e.model.t_model_max_min, ENVELOPE_STEP_MIN)
             with e.envelope_lock:
-                return speed_envelope(e.envelope_trimmer, cfg.altitude_m, ts,
-                                      v_grid=np.arange(50.0, 290.01, 10.0))
+                env = speed_envelope(e.envelope_trimmer, cfg.altitude_m, ts,
+                                     v_grid=np.arange(50.0, 290.01, 10.0))
+            self._share_envelope(key, env)
+            return env
 
-        return self._env.get(cfg.model_key() + (cfg.altitude_m,), compute)
+        return self._env.get(key, compute)
+
+    # -- the envelope cache shared by the server's worker processes ---------------------------
+    def _shared_path(self, key: tuple[Any, ...]) -> Path | None:
+        if self.shared_dir is None:
+            return None
+        import hashlib
+
+        return self.shared_dir / f"envelope-{hashlib.sha256(repr(key).encode()).hexdigest()}.json"
+
+    def _shared_envelope(self, key: tuple[Any, ...]) -> list[Any] | None:
+        """The envelope another worker computed for ``key`` (None: not there or unusable)."""
+        import json
+
+        from ..envelope import EnvelopePoint
+
+        path = self._shared_path(key)
+        if path is None:
+            return None
+        try:
+            if path.stat().st_size > MAX_SHARED_BYTES:
+                return None
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            if doc.get("key") != repr(key):  # another key's file (a hash collision)
+                return None
+            return [EnvelopePoint(**p) for p in doc["points"]]
+        except (OSError, ValueError, TypeError, KeyError, AttributeError):
+            return None  # missing, half-written by a crash, foreign: compute it
+
+    def _share_envelope(self, key: tuple[Any, ...], env: list[Any]) -> None:
+        """Write ``env`` for the other workers (atomically; at most MAX_SHARED_FILES)."""
+        import json
+        from dataclasses import asdict
+
+        from ..fileio import atomic_write_text
+
+        path = self._shared_path(key)
+        if path is None:
+            return
+        try:
+            if sum(1 for _ in self.shared_dir.glob("envelope-*.json")) >= MAX_SHARED_FILES:
+                return
+            atomic_write_text(path, json.dumps({"key": repr(key),
+                                                "points": [asdict(p) for p in env]}))
+        except OSError:
+            pass  # sharing is an optimisation: this worker keeps its own copy
 
     def has_envelope(self, cfg: ExploreConfig) -> bool:
         """True when the envelope of ``cfg`` is cached (a look-up, no computing)."""

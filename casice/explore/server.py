@@ -14,7 +14,8 @@ import webbrowser
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["MAX_REQUESTS", "build", "is_loopback", "run_dev", "run_gunicorn", "warm"]
+__all__ = ["MAX_REQUESTS", "build", "is_loopback", "remove_shared", "run_dev", "run_gunicorn",
+           "warm"]
 
 
 #: Requests a gunicorn worker serves before it is replaced by a fresh fork of the master.
@@ -33,14 +34,42 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def build(aircraft_files: Sequence[str] = ()) -> tuple[Any, Any]:
-    """The Dash app and its engine, offering the shipped aircraft and ``aircraft_files``."""
+def build(aircraft_files: Sequence[str] = (), shared: bool = False) -> tuple[Any, Any]:
+    """The Dash app and its engine, offering the shipped aircraft and ``aircraft_files``.
+
+    ``shared``: the worker processes (gunicorn, forked after this) share the speed envelopes
+    they compute through a temporary folder, so that each is computed once, not once per
+    worker (:func:`remove_shared` removes it).
+    """
     from .app import create_app
     from .engine import AircraftRegistry, Engine
 
     registry = AircraftRegistry(aircraft_files)
-    engine = Engine(registry)
+    engine = Engine(registry, shared_dir=_shared_dir() if shared else None)
     return create_app(registry, engine), engine
+
+
+_SHARED_OWNER: dict[str, int] = {}
+
+
+def _shared_dir() -> str:
+    import os
+    import tempfile
+
+    d = tempfile.mkdtemp(prefix="casice-explore-")
+    _SHARED_OWNER[d] = os.getpid()
+    return d
+
+
+def remove_shared(engine: Any) -> None:
+    """Remove the engine's shared folder, in the process that made it only (a forked worker
+    leaving passes through the same code)."""
+    import os
+    import shutil
+
+    d = getattr(engine, "shared_dir", None)
+    if d is not None and _SHARED_OWNER.get(str(d)) == os.getpid():
+        shutil.rmtree(d, ignore_errors=True)
 
 
 def warm(engine: Any, envelope: bool = True) -> None:
