@@ -62,7 +62,9 @@ def test_report_unwritable_folder(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     assert main(["report", "--quick", "--out", str(blocker / "sub")]) == 2
-    assert "cannot write to the output folder" in capsys.readouterr().err
+    # the check every command makes (casice.fileio.check_writable_dir), before the model
+    err = capsys.readouterr().err
+    assert "--out: output folder" in err and f"{blocker} is a file, not a folder" in err
 
 
 def test_summary_agrees_with_modes_cli(report, capsys):
