@@ -14,7 +14,12 @@ import webbrowser
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["build", "is_loopback", "run_dev", "run_gunicorn", "warm"]
+__all__ = ["MAX_REQUESTS", "build", "is_loopback", "remove_shared", "run_dev", "run_gunicorn",
+           "warm"]
+
+
+#: Requests a gunicorn worker serves before it is replaced by a fresh fork of the master.
+MAX_REQUESTS = 2000
 
 
 def is_loopback(host: str) -> bool:
@@ -29,14 +34,42 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def build(aircraft_files: Sequence[str] = ()) -> tuple[Any, Any]:
-    """The Dash app and its engine, offering the shipped aircraft and ``aircraft_files``."""
+def build(aircraft_files: Sequence[str] = (), shared: bool = False) -> tuple[Any, Any]:
+    """The Dash app and its engine, offering the shipped aircraft and ``aircraft_files``.
+
+    ``shared``: the worker processes (gunicorn, forked after this) share the speed envelopes
+    they compute through a temporary folder, so that each is computed once, not once per
+    worker (:func:`remove_shared` removes it).
+    """
     from .app import create_app
     from .engine import AircraftRegistry, Engine
 
     registry = AircraftRegistry(aircraft_files)
-    engine = Engine(registry)
+    engine = Engine(registry, shared_dir=_shared_dir() if shared else None)
     return create_app(registry, engine), engine
+
+
+_SHARED_OWNER: dict[str, int] = {}
+
+
+def _shared_dir() -> str:
+    import os
+    import tempfile
+
+    d = tempfile.mkdtemp(prefix="casice-explore-")
+    _SHARED_OWNER[d] = os.getpid()
+    return d
+
+
+def remove_shared(engine: Any) -> None:
+    """Remove the engine's shared folder, in the process that made it only (a forked worker
+    leaving passes through the same code)."""
+    import os
+    import shutil
+
+    d = getattr(engine, "shared_dir", None)
+    if d is not None and _SHARED_OWNER.get(str(d)) == os.getpid():
+        shutil.rmtree(d, ignore_errors=True)
 
 
 def warm(engine: Any, envelope: bool = True) -> None:
@@ -77,7 +110,12 @@ def run_gunicorn(app: Any, host: str, port: int, workers: int = 4, timeout_s: in
             opts = {"bind": f"{_url_host(host)}:{port}", "workers": int(workers),
                     "worker_class": "sync", "timeout": int(timeout_s), "preload_app": True,
                     "accesslog": None, "errorlog": "-", "loglevel": "warning",
-                    "graceful_timeout": 5}
+                    "graceful_timeout": 5,
+                    # a worker is replaced (forked again from the warm master) after this
+                    # many requests: whatever a library keeps, a worker's memory stays
+                    # within its caches' bound (the jitter keeps them from all restarting
+                    # at once)
+                    "max_requests": MAX_REQUESTS, "max_requests_jitter": MAX_REQUESTS // 10}
             for k, v in opts.items():
                 self.cfg.set(k, v)
 
