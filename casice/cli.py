@@ -66,6 +66,11 @@ COMMAND_EXIT_STATUS: dict[str, dict[int, str]] = {
         2: "bad arguments, an --out folder that cannot be written (checked before generating), "
            "no C compiler or a compile error",
     },
+    "fmu": {
+        1: "the start condition has no trim (no FMU is written)",
+        2: "bad arguments, an --out folder that cannot be written, no C compiler or a compile "
+           "error, --check without FMPy or a problem FMPy finds",
+    },
     "realtime": {
         1: "more than --max-overrun percent of the frames overran, or the scenario's initial "
            "trim fails",

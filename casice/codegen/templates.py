@@ -19,7 +19,7 @@ TEMPLATE_NAMES: tuple[str, ...] = (
     "casice_model.h.in", "casice_model.c.in", "eval_wrapper.c.in", "closed_loop.c.in",
     "closed_loop.h.in", "casice_tables.h.in", "casice_tables.c.in", "table.c.in",
     "table_value.c.in", "table_fwd.c.in", "trim.c.in", "scenario.h.in", "scenario.c.in",
-    "CMakeLists.txt.in",
+    "CMakeLists.txt.in", "fmu2_cs.c.in",
 )  # fmt: skip
 
 _TOKEN = re.compile(r"@([A-Z][A-Z0-9_]*)@")

@@ -8,4 +8,4 @@ Each module defines ``register(subparsers)`` that adds its parser and sets ``fun
 __all__ = ["MODULES"]
 
 MODULES: tuple[str, ...] = ("report", "trim", "envelope", "modes", "simulate", "codegen",
-                            "realtime", "explore", "uq", "sweep", "escape")
+                            "fmu", "realtime", "explore", "uq", "sweep", "escape")
