@@ -238,7 +238,7 @@ def _par_start(tr: Any) -> list[float]:
 def export_fmu(model: Model, out_dir: str | Path, *, altitude_m: float = 4450.0,
                speed_m_s: float = 125.0, t_ice_min: float = 0.0, freeze_ice: bool = False,
                dt: float = 0.02, stop_time_s: float = 60.0, cc: str | None = None,
-               opt_level: str = "-O2", name: str | None = None,
+               opt_level: str = "-O2", name: str | None = None, margins: bool = True,
                cache_dir: str | Path | None = None) -> FmuResult:
     """Export the iced aircraft as an FMI 2.0 co-simulation FMU.
 
@@ -264,6 +264,9 @@ def export_fmu(model: Model, out_dir: str | Path, *, altitude_m: float = 4450.0,
         C compiler and optimisation.
     name : str, optional
         File name of the FMU (default ``casice_<aircraft>_<hash8>.fmu``).
+    margins : bool
+        Include the live envelope margins (``margins.*`` outputs, :mod:`casice.margins`);
+        they make the C about four times larger (about 50 s of compilation instead of 10).
     cache_dir : str or Path, optional
         Build cache of the generated C (default :func:`~casice.codegen.default_cache_dir`).
 
@@ -293,13 +296,15 @@ def export_fmu(model: Model, out_dir: str | Path, *, altitude_m: float = 4450.0,
     with tempfile.TemporaryDirectory(prefix="casice-fmu-") as tmp:
         tmpd = Path(tmp)
         # the generated C comes from the build cache (a second export of the model reuses it)
-        res = build_cached(model, options=opts, extra=[model.margins()], cache_dir=cache_dir)
+        res = build_cached(model, options=opts, extra=[model.margins()] if margins else [],
+                           cache_dir=cache_dir)
+        m_names, m_units = (MARGIN_NAMES, MARGIN_UNITS) if margins else ((), ())
         guid = "{" + str(uuid.UUID(hashlib.sha256(res.key.encode()).hexdigest()[:32])) + "}"
         from .. import __version__
 
         fmu_c = render("fmu2_cs.c.in", DESCRIBE=model.describe().replace("*/", "* /"),
                        VERSION=__version__, MODEL_HASH=res.model_hash, GUID=guid,
-                       NM=len(MARGIN_NAMES),
+                       NM=len(m_names),
                        X_TRIM=", ".join(repr(float(v)) for v in tr.x),
                        U_TRIM=", ".join(repr(float(v)) for v in tr.u),
                        PAR_START=", ".join(repr(v) for v in _par_start(tr)),
@@ -327,8 +332,7 @@ def export_fmu(model: Model, out_dir: str | Path, *, altitude_m: float = 4450.0,
             msg = [ln for ln in r.stderr.splitlines() if "error" in ln] or ["no output"]
             raise CodegenError(f"compiling the FMU failed ({cc_path}): {msg[0]}")
         xml, var_names = _model_description(
-            model, res, tr, dt, float(stop_time_s), freeze_ice, guid, MARGIN_NAMES,
-            MARGIN_UNITS, sources)
+            model, res, tr, dt, float(stop_time_s), freeze_ice, guid, m_names, m_units, sources)
         (tmpd / "fmu" / "modelDescription.xml").write_bytes(xml)
         resources = tmpd / "fmu" / "resources"
         resources.mkdir()

@@ -39,6 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--opt", default="-O2", choices=("-O0", "-O1", "-O2", "-O3", "-Os"),
                    help="compiler optimization, written --opt=-O3 (default -O2)")
     p.add_argument("--cc", default=None, help="C compiler (default $CC, cc or gcc)")
+    p.add_argument("--no-margins", action="store_true",
+                   help="leave out the live envelope margins (margins.* outputs): a quarter of "
+                        "the C, about 10 s of compilation instead of 50")
     p.add_argument("--check", action="store_true",
                    help="validate the FMU with FMPy and simulate 1 s (needs the fmi extra: "
                         "pip install 'casice[fmi]')")
@@ -88,7 +91,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         res = export_fmu(model, args.out, altitude_m=args.altitude, speed_m_s=args.speed,
                          t_ice_min=args.ice_time, freeze_ice=args.freeze_ice, dt=args.dt,
-                         cc=args.cc, opt_level=args.opt)
+                         cc=args.cc, opt_level=args.opt, margins=not args.no_margins)
     except CodegenError as exc:
         raise CliError(str(exc)) from None
     except TrimError as exc:

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import io
+import sys
 from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
+if "ipykernel" not in sys.modules:  # a notebook keeps its inline backend (examples/notebooks)
+    matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 
