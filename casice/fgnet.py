@@ -175,6 +175,8 @@ def pose_from_state(xs: Any, u: Any = None, *, lat0_deg: float = 51.9569,
     accel_pilot : array_like, optional
         Specific force at the pilot station, body axes [m/s^2] (``casice_pilot_accel``).
 
+    Notes
+    -----
     The calibrated airspeed is computed from ``V`` and ``h`` with the model's 1976 atmosphere
     (:func:`casice.atmosphere.calibrated_airspeed`); with a wind the air-relative ``V`` is
     still the one the airspeed indicator sees.

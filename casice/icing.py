@@ -505,7 +505,7 @@ class IcingModel:
         return tuple(sorted(names | set(self.tables)))
 
     def t_eff(self, t_min: Any) -> Any:
-        """Ice time the effects see: clamped to [0, t_model_max] [min]."""
+        """Ice time the effects see [min]: clamped to 0 ... t_model_max."""
         return ca.fmin(ca.fmax(t_min, 0.0), self.params.t_model_max_min)
 
     def t_linear(self, t_min: Any) -> Any:

@@ -73,17 +73,18 @@ for t, d in zip((4.0, 5.0, 6.0), descent, strict=True):
 
 # %% [markdown]
 # ## Where level flight is possible
-# A trim map over speed and ice time: blank where level flight trims, else the limit that
-# binds.
+# A trim map over speed and ice time: green where level flight trims, red where it does not
+# (the title names the limits that bind there).
 
 # %%
 speeds = np.arange(100.0, 201.0, 10.0)
 ice = np.arange(0.0, 5.01, 0.5)
 g = casice.trim_grid(model, {"t_ice_min": ice, "speed_m_s": speeds})
 feasible = g["binding"] == ""
+limits = sorted(set(np.asarray(g["binding"])[~feasible].ravel()))
 fig, ax = plt.subplots(figsize=(6, 4))
 ax.contourf(speeds, ice, feasible.astype(float), levels=[-0.5, 0.5, 1.5],
             colors=["#f4c7c3", "#c8e6c9"])
 ax.set(xlabel="true airspeed [m/s]", ylabel="ice time [min]",
-       title="level flight at 4450 m: green trims, red is throttle-limited")
+       title=f"level flight at 4450 m: green trims; red: {', '.join(limits) or 'none'} limit")
 fig.tight_layout()

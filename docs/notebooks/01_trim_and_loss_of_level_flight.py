@@ -1,0 +1,1 @@
+../../examples/notebooks/01_trim_and_loss_of_level_flight.py

@@ -1,0 +1,1 @@
+../../examples/notebooks/02_modes_and_levels_vs_ice.py

@@ -1,0 +1,1 @@
+../../examples/notebooks/03_which_icing_channel_moves_which_mode.py

@@ -1,0 +1,1 @@
+../../examples/notebooks/04_fly_the_iced_jet.py

@@ -1,0 +1,1 @@
+../../examples/notebooks/05_uncertainty_of_the_answer.py

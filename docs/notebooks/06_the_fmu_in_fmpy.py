@@ -1,0 +1,1 @@
+../../examples/notebooks/06_the_fmu_in_fmpy.py
