@@ -30,6 +30,9 @@ plugins:
   - mkdocs-jupyter:
       include: ["notebooks/*.py"]
       execute: !ENV [CASICE_DOCS_EXECUTE, true]
+      # executed notebooks are cached by their source in .cache/ (tests/test_docs.py turns
+      # the cache off, so that a change in casice that breaks a notebook fails the build)
+      cache: !ENV [CASICE_DOCS_CACHE, true]
       allow_errors: false
       include_source: true
       kernel_name: python3

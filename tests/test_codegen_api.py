@@ -69,8 +69,8 @@ def test_sim_dynamics_exports_the_ice_counter_rate(model, cm):
         ref = np.asarray(F(xs, model.u(thr=0.5), p)).ravel()
         assert np.max(np.abs(got - ref) / np.maximum(np.abs(ref), 1e-300)) <= 1e-12
         # the rate in min/s: the counter counts minutes of icing per second of flight
-        assert got[12] == pytest.approx(rate, rel=1e-9) or got[12] == pytest.approx(
-            rate * 60.0, rel=1e-9)
+        # (1 min/min inside the band, -melt_rate outside: docs/model.md)
+        assert got[12] == pytest.approx(rate, rel=1e-12)
     # the counter's ice time is what the aerodynamics see: p[0] is ignored
     xs = np.r_[model.x(V=125.0, alpha=0.05, theta=0.05, h=4450.0), 2.5]
     a = cm.sim_dynamics(xs, model.u(thr=0.5), model.p(t_ice_min=0.0))
@@ -321,9 +321,13 @@ def test_codegen_scenario_closed_loop_from_c_equals_simulate(scenario, tmp_path)
     print(f"{scenario}: C closed loop vs simulate() max error {err.max():.2e} over "
           f"{Z.shape[0]} samples of {Z.shape[1]} states")
     assert err.max() <= 1e-12
+    from casice.simulate import build_closed_loop
+
     names = h.split(f"CASICE_Z_NAMES[{Z.shape[1]}] = ")[1].split(";")[0]
-    for n in py.z_names if hasattr(py, "z_names") else ():
-        assert f'"{n}"' in names
+    z_names = build_closed_loop(model_for_scenario(sc), sc).z_names
+    assert names == "{" + ", ".join(f'"{n}"' for n in z_names) + "}"
+    for i, n in enumerate(z_names):
+        assert f"#define CASICE_Z_{cg.csource.c_ident(n)} {i}\n" in h
     trim_pt = cg.read_trim_point(gen / "trim_point.txt")
     np.testing.assert_array_equal(trim_pt["xs"], Z[0, :13])
 

@@ -27,7 +27,8 @@ def test_site_builds_strict_with_api_and_notebooks(tmp_path):
     site = tmp_path / "site"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get(
         "PYTHONPATH", "")]), "CASICE_CACHE_DIR": str(tmp_path / "cache"),
-        "NO_MKDOCS_2_WARNING": "1", "CASICE_DOCS_EXECUTE": "true"}
+        "NO_MKDOCS_2_WARNING": "1", "CASICE_DOCS_EXECUTE": "true",
+        "CASICE_DOCS_CACHE": "false"}  # execute every notebook: no cached results
     r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir",
                         str(site)], cwd=ROOT, env=env, capture_output=True, text=True,
                        timeout=1500)
