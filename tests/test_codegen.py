@@ -63,6 +63,14 @@ def _random_points(model, n, seed=1):
 
 #: The generated Functions that take the simulation state xs[13] (the others take x[12]).
 _XS_FUNCTIONS = ("casice_step", "casice_sim_outputs", "casice_sim_dynamics")
+#: A pilot station 4 m ahead, 0.5 m right and 0.5 m above the centre of gravity [m].
+_R_PILOT = np.array([4.0, 0.5, -0.5])
+
+
+def _args(name, x, xs, u, p):
+    if name == "casice_pilot_accel":
+        return (xs, u, p, _R_PILOT)
+    return (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
 
 
 def _rel(a, b):
@@ -79,7 +87,7 @@ def test_generated_c_equals_casadi_on_every_output(model, any_build):
     for x, u, p, t_ice in _random_points(model, 100):
         xs = np.r_[x, t_ice]
         for name in built.functions:
-            args = (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
+            args = _args(name, x, xs, u, p)
             ref = funcs[name](*args)
             ref = ref if isinstance(ref, tuple) else (ref,)
             got_ext = ext[name](*args)
@@ -107,7 +115,7 @@ def test_both_table_kernels_compiled_and_agree(model, built, built_generic):
     for x, u, p, t_ice in _random_points(model, 60, seed=7):
         xs = np.r_[x, t_ice]
         for name in built.functions:
-            args = (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
+            args = _args(name, x, xs, u, p)
             for a, b in zip(fast.call(name, *args), generic.call(name, *args), strict=True):
                 worst[name] = max(worst.get(name, 0.0), _rel(a, b))
     print("max relative difference fast vs CasADi kernels:", worst)
