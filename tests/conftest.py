@@ -25,6 +25,9 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "browser": ("dash", "playwright"),
     "fg": ("flightgear_python",),
     "bench": ("jsbsim",),
+    "fmi": ("fmpy",),
+    "notebooks": ("jupytext", "nbclient", "ipykernel", "nbformat"),
+    "docs": ("mkdocs", "material", "mkdocstrings", "mkdocs_jupyter"),
 }
 
 

@@ -63,6 +63,14 @@ def _random_points(model, n, seed=1):
 
 #: The generated Functions that take the simulation state xs[13] (the others take x[12]).
 _XS_FUNCTIONS = ("casice_step", "casice_sim_outputs", "casice_sim_dynamics")
+#: A pilot station 4 m ahead, 0.5 m right and 0.5 m above the centre of gravity [m].
+_R_PILOT = np.array([4.0, 0.5, -0.5])
+
+
+def _args(name, x, xs, u, p):
+    if name == "casice_pilot_accel":
+        return (xs, u, p, _R_PILOT)
+    return (xs, u, p) if name in _XS_FUNCTIONS else (x, u, p)
 
 
 def _args(name, x, xs, u, p):
