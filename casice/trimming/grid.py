@@ -66,6 +66,7 @@ from .api import (
     _fallback_error,
     _guess_batch,
     _TrimCore,
+    detached,
 )
 
 __all__ = [
@@ -565,7 +566,7 @@ def _single(tr: Trimmer, pts: _Points, i: int, out: _Solved) -> None:
     try:
         r = tr.solve_condition(c)
     except TrimError as exc:
-        out.single[i] = exc
+        out.single[i] = detached(exc)
         out.status[i] = _ST_LIMIT if exc.z_relaxed is not None else _ST_NO_EQ
         if exc.z_relaxed is not None:
             out.z[i] = exc.z_relaxed
