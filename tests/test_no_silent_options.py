@@ -21,6 +21,7 @@ import pytest
 from casice.cli import main
 from casice.codegen.realtime import PILOT_LOG_COLUMNS
 from casice.simulation.scenarios import ScenarioError, load_scenario
+from casice.simulation.simext import ICE_SWITCH_NAMES
 
 
 def _one_line_error(capsys, rc: int) -> str:
@@ -60,11 +61,13 @@ def test_envelope_banks_in_a_turn_are_flown(tmp_path, capsys):
 
 
 def _log(path: Path, n: int, dt: float, n_fail: int, jitter: float = 0.0) -> Path:
-    head = [*PILOT_LOG_COLUMNS, *(f"trigger:f{i}" for i in range(n_fail))]
+    """A pilot log as realtime --record writes it: the 5 increments, one trigger per failure,
+    the ice-protection switches (issue 24)."""
+    head = [*PILOT_LOG_COLUMNS, *(f"trigger:f{i}" for i in range(n_fail)), *ICE_SWITCH_NAMES]
     lines = [",".join(head)]
     for k in range(n):
         t = k * dt + (jitter if k == n - 1 else 0.0)
-        lines.append(",".join([str(k), repr(t)] + ["0.0"] * (5 + n_fail)))
+        lines.append(",".join([str(k), repr(t)] + ["0.0"] * (5 + n_fail + len(ICE_SWITCH_NAMES))))
     path.write_text("\n".join(lines) + "\n")
     return path
 

@@ -161,6 +161,23 @@ def _handler(signum: int, frame: Any) -> None:
 
 
 _GRACE_S = 0.7
+_previous_unraisable: Callable[[Any], None] = sys.__unraisablehook__
+
+
+def _unraisable(info: Any) -> None:
+    """An interrupt that lands where Python cannot raise it (a weakref callback, ``__del__``,
+    a garbage-collector run) is not printed as "Exception ignored in ... Traceback" (the user
+    asked to stop; the command says so in one line): it is delivered again to the main thread,
+    which raises it at the next safe point, and the watchdog bounds the stop either way.
+    Anything else goes to the previous hook."""
+    if issubclass(info.exc_type, KeyboardInterrupt) and _pending is not None:
+        import _thread
+
+        # from another thread, a moment later: raised here, inside the hook, it would be
+        # "ignored" (and printed) once more
+        threading.Timer(0.01, _thread.interrupt_main, args=(_pending,)).start()
+        return
+    _previous_unraisable(info)
 
 
 def install(grace_s: float = 0.7, on_exit: Callable[[int], None] | None = None) -> None:
@@ -181,6 +198,10 @@ def install(grace_s: float = 0.7, on_exit: Callable[[int], None] | None = None) 
         return
     signal.signal(signal.SIGINT, _handler)
     signal.signal(signal.SIGTERM, _handler)
+    if sys.unraisablehook is not _unraisable:
+        global _previous_unraisable
+        _previous_unraisable = sys.unraisablehook
+        sys.unraisablehook = _unraisable
     if not isinstance(sys.stderr, _QuietStderr):
         sys.stderr = _QuietStderr(sys.stderr)
     _installed = True
