@@ -312,3 +312,35 @@ def test_bragg_eta_is_an_output_for_the_eta_k_set():
     # the thesis model has no eta
     e0 = weather_encounter(wx, 125.0, 4450.0)
     assert e0.eta_per_min is None and e0.to_dict()["eta_at_level_flight_lost"] is None
+
+
+def test_encounter_says_never_lost_within_the_model_range(capsys):
+    """With the eta-k set the Citation II keeps level flight at 125 m/s, 4450 m up to the end of
+    the effects' range (t_severe 5 min, held beyond): the command says so in words instead of
+    "lost after never"; the other two kinds of "never" (no growth, lost at once) are worded from
+    the same numbers."""
+    from dataclasses import replace
+
+    from casice.cli import main
+    from casice.commands.encounter import anti_ice_sentence, loss_sentence
+    from casice.icing_encounter import point_weather, weather_encounter
+
+    assert main(["encounter", "--lwc", "0.5", "--mvd", "20", "--sat", "-10",
+                 "--icing-model", "bragg2000"]) == 0
+    out = capsys.readouterr().out
+    assert "after never" not in out and "ice time never" not in out
+    assert "level flight is never lost within the model's range" in out
+    assert "every ice time up to 5 min" in out  # bragg2000: t_severe 5 min, not extrapolated
+    assert "eta rises to its final value" in out
+
+    e = weather_encounter(point_weather(0.5, 20.0, -10.0), 125.0, 4450.0)
+    assert loss_sentence(e, 10.0).startswith(
+        f"without anti-ice level flight is lost after {e.t_level_flight_lost_min:.2f} min")
+    # no growth (above 0 C the rate is 0): not lost, and the ice time it would need is given
+    warm = replace(e, t_level_flight_lost_min=None)
+    assert "never lost here: no ice grows" in loss_sentence(warm, 10.0)
+    assert f"{e.t_ice_level_loss_min:.2f}" in loss_sentence(warm, 10.0)
+    gone = replace(e, t_ice_level_loss_min=0.0, t_level_flight_lost_min=0.0,
+                   t_level_flight_lost_anti_ice_min=0.0)
+    assert "lost at once" in loss_sentence(gone, 10.0)
+    assert "bleed alone is too much" in anti_ice_sentence(gone, 10.0)

@@ -68,8 +68,48 @@ def _weather(args: argparse.Namespace):
     return point_weather(args.lwc, args.mvd, args.sat)
 
 
-def _fmt(v: float | None, unit: str, never: str = "never") -> str:
-    return never if v is None else f"{v:.2f} {unit}"
+def _ice_range_min(model) -> float:
+    """The ice time [min] up to which the model's icing effects change (held beyond): the
+    range the margins search for the loss of level flight (casice.margins)."""
+    ip = model.icing.params
+    return ip.t_model_max_min if model.icing.extrapolated else min(ip.t_severe_min,
+                                                                   ip.t_model_max_min)
+
+
+def loss_sentence(e, t_range_min: float) -> str:
+    """When level flight is lost without anti-ice, in words (from the encounter's numbers).
+
+    Three kinds of "never" differ: level flight held at every ice time of the model's range
+    (``t_ice_level_loss_min`` None), no ice growing here (the rate is 0), or lost at once.
+    """
+    t_ice, t_fly = e.t_ice_level_loss_min, e.t_level_flight_lost_min
+    margin = ("" if e.stall_margin_deg is None
+              else f"; stall margin then {e.stall_margin_deg:.2f} deg")
+    if t_ice is None:
+        return (f"without anti-ice level flight is never lost within the model's range: it "
+                f"holds at every ice time up to {t_range_min:g} min, beyond which the icing "
+                f"effects are held")
+    if t_ice == 0.0:
+        return "without anti-ice level flight is lost at once: the clean aircraft cannot hold it"
+    if t_fly is None:
+        return (f"without anti-ice level flight is never lost here: no ice grows (it would be "
+                f"lost at ice time {t_ice:.2f} min){margin}")
+    return (f"without anti-ice level flight is lost after {t_fly:.2f} min of flight (ice time "
+            f"{t_ice:.2f} min){margin}")
+
+
+def anti_ice_sentence(e, t_range_min: float) -> str:
+    """With anti-ice (its bleed included), in words (from the encounter's numbers)."""
+    b = e.anti_ice_bleed
+    head = f"with anti-ice (bleed {b:g}: thrust x {1 - b:g}): "
+    t_b = e.t_ice_level_loss_bleed_min
+    if e.t_level_flight_lost_anti_ice_min == 0.0:
+        return head + "level flight is lost at once (the bleed alone is too much)"
+    if t_b is None:
+        return (head + f"never lost (no growth); the bled aircraft would hold it at every ice "
+                f"time up to {t_range_min:g} min")
+    return (head + f"never lost (no growth); the bled aircraft would lose it at ice time "
+            f"{t_b:.2f} min")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -94,15 +134,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"  freezing fraction {ff:.3f} ({kind}); accretion {d['ice_rate_mm_min']:.3f} mm/min "
           f"at the leading edge: {e.intensity}, {d['ice_rate_min_per_min']:.3f} min of ice "
           f"time per minute")
-    print(f"  level flight lost after {_fmt(e.t_level_flight_lost_min, 'min of flight')} "
-          f"without anti-ice (ice time {_fmt(e.t_ice_level_loss_min, 'min')}); stall margin "
-          f"then {_fmt(e.stall_margin_deg, 'deg', 'n/a')}")
-    print(f"  with anti-ice (bleed {e.anti_ice_bleed:g}: thrust x {1 - e.anti_ice_bleed:g}): "
-          f"{_fmt(e.t_level_flight_lost_anti_ice_min, 'min', 'never lost (no growth)')}; "
-          f"the bled aircraft would lose it at ice time "
-          f"{_fmt(e.t_ice_level_loss_bleed_min, 'min')}")
+    t_range = _ice_range_min(model)
+    print(f"  {loss_sentence(e, t_range)}")
+    print(f"  {anti_ice_sentence(e, t_range)}")
     if e.eta_per_min is not None:
+        at_loss = ("level flight is not lost, so eta rises to its final value and is held"
+                   if e.eta_at_level_flight_lost is None
+                   else f"{e.eta_at_level_flight_lost:.4f} when level flight is lost")
         print(f"  Bragg's eta (icing model {model.icing_model}): {e.eta_per_min:.4f} per minute "
-              f"in this cloud; {_fmt(e.eta_at_level_flight_lost, '', 'never reached')} "
-              "when level flight is lost")
+              f"in this cloud; {at_loss}")
     return 0
