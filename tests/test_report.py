@@ -96,6 +96,7 @@ def test_report_sections_all_present(report):
                                "What the answer is worth: uncertain icing factors",
                                "During the encounter: live margins, protection and the escape",
                                "Abnormal conditions in icing: turbulence and failures",
+                               "Ice from the weather",
                                "Performance of this run"],
                               start=1):
         assert f"## {n}. {title}" in md
@@ -243,3 +244,20 @@ def test_abnormal_conditions_section(report):
         assert len(list(csv.reader(f))) == 1 + len(ab["runs"])
     for fig in ("abnormal_turbulence", "abnormal_failures"):
         assert f"figures/abnormal/{fig}.png" in md
+
+
+def test_ice_from_the_weather_section(report):
+    """Section 14 maps the minutes of level flight over the Appendix C continuous maximum: the
+    summary, the table and the sentences carry the same numbers."""
+    md = (report / "report.md").read_text()
+    summary = json.loads((report / "data" / "summary.json").read_text())
+    wx = summary["weather"]
+    body = md.split("## 14. Ice from the weather", 1)[1]
+    assert f"lost at an ice time of {wx['t_ice_loss_min']:.3f} min" in body
+    fast = wx["edge"]["-20"]["fastest"]
+    assert f"{wx['t_ice_loss_min'] / fast['rate_min_per_min']:.2f} min at the shortest" in body
+    assert "figures/weather_map.png" in body
+    assert summary["sentences"]["weather"]
+    # the loss ice time is the trim stage's (both bisect level trims at the same condition;
+    # 2e-3 min: two bisections to 1e-3 min)
+    assert wx["t_ice_loss_min"] == pytest.approx(summary["trim"]["t_trim_lost_min"], abs=2e-3)

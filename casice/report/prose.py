@@ -55,6 +55,8 @@ __all__ = [
     "trim_loss",
     "uncertainty",
     "verify",
+    "weather_map",
+    "weather_map_count",
     "windows",
 ]
 
@@ -1039,13 +1041,107 @@ def uncertainty(numbers: Mapping[str, Any], index: int) -> Sentence:
                      numbers=numbers, index=index)
 
 
+def _weather_map_texts(n: Mapping[str, Any]) -> list[str]:
+    """The sentences of the "Ice from the weather" section, from its numbers
+    (:func:`casice.report.stages.weather.map_numbers`)."""
+    t, tb, b = _num(n["t_ice_loss_min"]), _num(n["t_ice_loss_bleed_min"]), n["bleed"]
+    where = f"at {_g(n['altitude_m'])} m and {_g(n['speed_m_s'])} m/s"
+    bind = {None: "", "throttle": " (the throttle binds)", "alpha": " (the stall binds)"}
+    out = []
+    if t is None:
+        out.append(f"{where} level flight is never lost within the model's range: it holds at "
+                   f"every ice time up to {_g(n['t_range_min'])} min, so no cloud on the map "
+                   "ends it and the map shows the accretion rate alone.")
+    elif t == 0:
+        out.append(f"{where} level flight cannot be held even clean, whatever the weather.")
+    else:
+        out.append(f"{where} level flight is lost at an ice time of {t:.3f} min"
+                   f"{bind.get(n['binding'], '')}; the weather only sets how fast the ice "
+                   "counter gets there, so the minutes of flight are that ice time divided by "
+                   "the accretion rate.")
+    for s in n["sats"]:
+        sat, fa, sl = s["sat_C"], s["fastest"], s["slowest"]
+        if t is not None and t > 0 and fa["rate_min_per_min"] > 0:
+            slow = ("never (no ice grows there)" if sl["rate_min_per_min"] <= 0 else
+                    f"{t / sl['rate_min_per_min']:.2f} min (MVD {sl['mvd_um']:.0f} um, LWC "
+                    f"{sl['lwc_g_m3']:.3g} g/m^3)")
+            out.append(f"On the Appendix C continuous maximum's edge at {sat:g} C (its largest "
+                       f"LWC at each MVD) level flight is lost after "
+                       f"{t / fa['rate_min_per_min']:.2f} min at the shortest (MVD "
+                       f"{fa['mvd_um']:.0f} um, LWC {fa['lwc_g_m3']:.3g} g/m^3, "
+                       f"{fa['rate_min_per_min']:.3f} min of ice per minute) and {slow} at the "
+                       "longest.")
+        rime = list(zip(s["edge"]["mvd_um"], s["rime_lwc_g_m3"], strict=True))
+        (m0, r0), (m1, r1) = rime[0], rime[-1]
+        if all(r is None for _, r in rime):
+            kind = ("rime" if min(s["edge"]["freezing_fraction"]) >= 1.0 - 1e-9 else "glaze")
+            out.append(f"At {sat:g} C the accretion is {kind} over the whole map "
+                       f"(LWC up to {_g(n['lwc_max_g_m3'])} g/m^3).")
+        elif r0 is not None and r1 is not None:
+            out.append(f"At {sat:g} C the accretion is rime (freezing fraction 1) below LWC "
+                       f"{r0:.3f} g/m^3 at {m0:.0f} um and {r1:.3f} g/m^3 at {m1:.0f} um, glaze "
+                       "above.")
+        else:
+            known = [(m, r) for m, r in rime if r is not None]
+            out.append(f"At {sat:g} C the rime/glaze boundary (freezing fraction 1) crosses the "
+                       f"map only from MVD {known[0][0]:.0f} to {known[-1][0]:.0f} um.")
+        th = [(m, r) for m, r in zip(s["edge"]["mvd_um"], s["thesis_lwc_g_m3"], strict=True)
+              if r is not None]
+        reach = s["edge_mvd_at_thesis_rate_um"]
+        if not th:
+            out.append(f"The thesis band's 1 min of ice per minute is not reached at {sat:g} C "
+                       f"at any MVD from {m0:.0f} to {m1:.0f} um up to LWC "
+                       f"{_g(n['lwc_max_g_m3'])} g/m^3: the envelope's fastest accretion there "
+                       f"is {fa['rate_min_per_min']:.3f} min of ice per minute.")
+        else:
+            edge = ("nowhere on the envelope's edge" if reach is None else
+                    f"on the envelope's edge from MVD {reach[0]:.0f} to {reach[1]:.0f} um"
+                    if reach[0] != reach[1] else f"on the envelope's edge at MVD {reach[0]:.0f} um")
+            out.append(f"The thesis band's 1 min of ice per minute is, at {sat:g} C, LWC "
+                       f"{th[0][1]:.3f} g/m^3 at {th[0][0]:.0f} um"
+                       + (f" to {th[-1][1]:.3f} g/m^3 at {th[-1][0]:.0f} um" if len(th) > 1
+                          else "")
+                       + f"; the Appendix C continuous maximum reaches it {edge}.")
+    if tb is None:
+        out.append(f"With anti-ice on from the start level flight is never lost anywhere on "
+                   f"the map: the counter does not grow, and with the bleed (thrust x "
+                   f"{1 - b:g}) the aircraft holds level flight at every ice time up to "
+                   f"{_g(n['t_range_min'])} min, so anti-ice switched on at any time keeps it.")
+    elif tb == 0:
+        out.append(f"Anti-ice loses level flight at once everywhere: the bleed alone (thrust x "
+                   f"{1 - b:g}) is too much at this speed and altitude.")
+    else:
+        late = [f"{tb / s['fastest']['rate_min_per_min']:.2f} min at {s['sat_C']:g} C"
+                for s in n["sats"] if s["fastest"]["rate_min_per_min"] > 0]
+        out.append(f"With anti-ice on from the start level flight is never lost anywhere on "
+                   f"the map: the counter does not grow, and with the bleed (thrust x "
+                   f"{1 - b:g}) the aircraft holds level flight up to {tb:.3f} min of ice"
+                   + (f" instead of {t:.3f}" if t is not None and t > 0 else "")
+                   + ("; switched on late it must be on within " + join_words(late)
+                      + " of entering the envelope's fastest cloud" if late else "") + ".")
+    return out
+
+
+def weather_map_count(numbers: Mapping[str, Any]) -> int:
+    """How many sentences :func:`weather_map` makes from these numbers."""
+    return len(_weather_map_texts(numbers))
+
+
+def weather_map(numbers: Mapping[str, Any], index: int) -> Sentence:
+    """Sentence ``index`` of the "Ice from the weather" section, made from its numbers: the
+    loss ice times, the shortest and longest time on the Appendix C edge, the rime/glaze and
+    thesis-band boundaries, and whether anti-ice ever loses level flight."""
+    return _sentence("weather_map", _weather_map_texts(numbers)[index], True,
+                     numbers=numbers, index=index)
+
+
 GENERATORS: dict[str, Callable[..., Sentence]] = {
     f.__name__: f for f in (
         agreement, agrees_level_drop, agrees_level_flight, agrees_most_degraded,
         agrees_trim_loss, compare, compare_series, descent_start, drag_caveat, factor_changes,
         grading_basis, level_changes, level_flight_run, most_degraded, phugoid_damping, pockets,
         recovery, speed_range, trend, trim_loss, windows, level_timeline, dominant_channel,
-        consensus, encounter, abnormal, uncertainty)
+        consensus, encounter, abnormal, uncertainty, weather_map)
 }
 
 

@@ -22,11 +22,12 @@ from . import (
     thesis_method,
     trim,
     uncertainty,
+    weather,
 )
 
 __all__ = ["STAGES", "abnormal", "aircraft", "attribution", "comparison", "derivatives",
            "encounter", "exposure", "modes", "scenarios", "textbook", "thesis_method", "trim",
-           "uncertainty"]
+           "uncertainty", "weather"]
 
 
 def _stage(key: str, title: str, mod: object) -> Stage:
