@@ -231,6 +231,31 @@ def test_during_the_encounter_section(report):
         assert f"figures/encounter/{fig}.png" in md
 
 
+def test_encounter_compares_the_escapes_in_a_weather_where_each_wins(report):
+    """In freezing_level_2000m the weather-aware descent (one IPOPT solve) ends 20 m under the
+    freezing level (test_escape's number), anti-ice holds the ice and the altitude, the climb
+    leaves the cloud top only from near it; each wins on some criterion, said from the
+    numbers."""
+    md = (report / "report.md").read_text()
+    w = json.loads((report / "data" / "summary.json").read_text())["encounter"][
+        "weather_escape"]
+    body = md.split("Which escape wins in a weather", 1)[1]
+    a, b = w["starts"]
+    runs_a = {r["kind"]: r for r in a["runs"]}
+    runs_b = {r["kind"]: r for r in b["runs"]}
+    assert runs_a["descent"]["h_final_m"] == pytest.approx(w["freezing_level_m"] - 20.0, abs=1.0)
+    assert runs_a["climb"]["exit_t_s"] is None and runs_b["climb"]["exit_t_s"] is not None
+    # anti-ice holds the start's ice (in the cloud below 0 C nothing melts either)
+    ai = runs_a["anti-ice"]
+    assert ai["t_ice_final_min"] == pytest.approx(ai["t_ice0_min"], abs=1e-9)
+    assert "first out of the icing layer: the weather-aware descent" in body
+    assert "first out of the icing layer: the full-throttle climb" in body
+    assert "least ice at the end: anti-ice" in body
+    assert w["timed"]["n_solves"] == 1
+    with open(report / "data" / "encounter_escape_weather.csv") as f:
+        assert len(list(csv.reader(f))) == 1 + len(a["runs"]) + len(b["runs"])
+
+
 def test_abnormal_conditions_section(report):
     """Section 13 flies the turbulence, jam and engine-failure runs: the table, the summary and
     the sentences carry the same numbers."""

@@ -40,6 +40,8 @@ __all__ = [
     "dominant_channel",
     "drag_caveat",
     "encounter",
+    "escape_weather",
+    "escape_weather_count",
     "factor_changes",
     "grading_basis",
     "level_changes",
@@ -1135,13 +1137,81 @@ def weather_map(numbers: Mapping[str, Any], index: int) -> Sentence:
                      numbers=numbers, index=index)
 
 
+_ESCAPE_KINDS = {"descent": "the weather-aware descent", "anti-ice": "anti-ice",
+                 "climb": "the full-throttle climb"}
+
+
+def _escape_weather_texts(w: Mapping[str, Any]) -> list[str]:
+    """The sentences comparing the escape strategies in a weather, from their numbers
+    (:func:`casice.report.stages.encounter.weather_strategies`)."""
+    out = []
+    crit = (("t_ice_final_min", "least ice at the end", "{:.2f} min", 0.005),
+            ("altitude_lost_m", "least altitude lost", "{:.0f} m", 0.5),
+            ("exit_t_s", "first out of the icing layer", "{:.0f} s", 0.5),
+            ("throttle_mean", "least thrust (mean throttle)", "{:.3f}", 5e-4),
+            ("ice_rate_end_min_per_min", "ice going away fastest at the end",
+             "{:+.3f} min/min", 5e-4))
+    for st in w["starts"]:
+        lo, hi = st["layer_m"]
+        parts = []
+        for r in st["runs"]:
+            who = _ESCAPE_KINDS[r["kind"]]
+            tail = (f"{r['altitude_lost_m']:.0f} m lost, {r['t_ice_final_min']:.2f} min of ice "
+                    f"at the end, changing at {r['ice_rate_end_min_per_min']:+.3f} min/min")
+            if r["kind"] == "climb" and r["exit_t_s"] is None:
+                parts.append(f"{who} cannot leave the cloud top: holding the start speed it "
+                             f"ends at {r['h_final_m']:.0f} m ({tail})")
+            elif r["exit_t_s"] is None:
+                parts.append(f"{who} stays in the icing layer at mean throttle "
+                             f"{r['throttle_mean']:.3f} ({tail})")
+            else:
+                way = "down" if r["h_final_m"] < lo else "up"
+                parts.append(f"{who} leaves it {way}wards at {r['exit_t_s']:.0f} s and ends at "
+                             f"{r['h_final_m']:.0f} m ({tail})")
+        out.append(f"From {st['label']} the icing layer is {lo:.1f}-{hi:.1f} m: "
+                   + "; ".join(parts) + ".")
+        wins = []
+        for key, what, fmt, tol in crit:
+            vals = [(r[key], r["kind"]) for r in st["runs"] if _num(r[key]) is not None]
+            if not vals:
+                wins.append("none leaves the icing layer" if key == "exit_t_s" else
+                            f"{what}: no data")
+                continue
+            best = min(v for v, _ in vals)
+            who = [_ESCAPE_KINDS[k] for v, k in vals if v <= best + tol]
+            wins.append(f"{what}: {join_words(who)} ({fmt.format(best)})")
+        out.append(f"From {st['label']}, " + "; ".join(wins) + ".")
+    t = w.get("timed")
+    if t is not None:
+        out.append(f"One IPOPT escape was solved in this comparison ({t['what']}): "
+                   f"{t['n_solves']} solve(s), {t['iterations']} iterations, "
+                   f"{t['solve_s']:.1f} s of IPOPT and {t['wall_s']:.1f} s with building and "
+                   "re-simulating it; the other strategies are simulations.")
+    out += list(w.get("notes", ()))
+    return out
+
+
+def escape_weather_count(numbers: Mapping[str, Any]) -> int:
+    """How many sentences :func:`escape_weather` makes from these numbers."""
+    return len(_escape_weather_texts(numbers))
+
+
+def escape_weather(numbers: Mapping[str, Any], index: int) -> Sentence:
+    """Sentence ``index`` comparing the escape strategies in a weather (descent below the
+    freezing level, anti-ice, climb out of the cloud top): what each does and which wins on
+    final ice, altitude, time in the layer and thrust."""
+    return _sentence("escape_weather", _escape_weather_texts(numbers)[index], True,
+                     numbers=numbers, index=index)
+
+
 GENERATORS: dict[str, Callable[..., Sentence]] = {
     f.__name__: f for f in (
         agreement, agrees_level_drop, agrees_level_flight, agrees_most_degraded,
         agrees_trim_loss, compare, compare_series, descent_start, drag_caveat, factor_changes,
         grading_basis, level_changes, level_flight_run, most_degraded, phugoid_damping, pockets,
         recovery, speed_range, trend, trim_loss, windows, level_timeline, dominant_channel,
-        consensus, encounter, abnormal, uncertainty, weather_map)
+        consensus, encounter, abnormal, uncertainty, weather_map,
+        escape_weather)
 }
 
 

@@ -49,4 +49,5 @@ STAGES: list[Stage] = [
     _stage("encounter", "12. During the encounter: live margins, protection and the escape",
            encounter),
     _stage("abnormal", "13. Abnormal conditions in icing: turbulence and failures", abnormal),
+    _stage("weather", "14. Ice from the weather", weather),
 ]

@@ -6,11 +6,14 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numpy as np
+
 from .. import prose
 from ..context import ReportContext, StageSkipped
 from ..document import Section
 
-__all__ = ["EncounterResult", "compute", "summary", "write"]
+__all__ = ["WEATHER", "WEATHER_STARTS", "EncounterResult", "compute", "summary",
+           "weather_strategies", "write"]
 
 #: Escape objectives solved: the first is compared with the naive strategies, the others get
 #: one line each. "descend" (least altitude lost leaving downwards; degenerate in the thesis's
@@ -47,11 +50,111 @@ _ESC_HDR = ("strategy", "leaves the band [s]", "ice at exit [min]", "final ice [
             "min n_z [g]", "max n_z [g]")
 
 
+#: The weather in which each escape can win (issue 24): a freezing level at 2000 m under a
+#: cloud to 5000 m.
+WEATHER = "freezing_level_2000m"
+#: Its starts (scenario, ice time [min]): the level flight at 4450 m, from which the iced
+#: aircraft cannot climb out, and the climb scenario near the cloud top (4800 m), from which it
+#: can. The weather-aware descent (one IPOPT solve, about 25 s with its re-simulation) is
+#: solved from the first only.
+WEATHER_STARTS: tuple[tuple[str, float], ...] = (("level_flight_icing", 2.5),
+                                                 ("exit_icing_climb", 1.0))
+_WX_COLS = ("start", "strategy", "exit_t_s", "t_ice_final_min", "ice_rate_end_min_per_min",
+            "altitude_lost_m", "h_final_m", "throttle_mean", "stall_margin_min_deg")
+_WX_HDR = ("start", "strategy", "leaves the icing layer [s]", "final ice [min]",
+           "ice rate at the end [min/min]", "altitude lost [m]", "final altitude [m]",
+           "mean throttle", "min stall margin [deg]")
+
+
 @dataclass(frozen=True)
 class EncounterResult:
-    """The stage's :class:`casice.encounter.EncounterSection`."""
+    """The stage's :class:`casice.encounter.EncounterSection`, and the escape strategies in
+    :data:`WEATHER` (``weather``: the numbers of :func:`weather_strategies`; ``weather_runs``:
+    start label -> the runs, for the figures; None when not run)."""
 
     section: Any
+    weather: dict[str, Any] | None = None
+    weather_runs: dict[str, Any] | None = None
+
+
+def _kind(name: str) -> str:
+    return ("descent" if name.startswith("optimal") else "anti-ice" if "anti-ice" in name
+            else "climb")
+
+
+def _run_numbers(r: Any) -> dict[str, Any]:
+    """One strategy's row: the escape's numbers, the mean throttle (the thrust it pays) and the
+    ice rate over its last second [min of ice per min] (negative: melting or sublimating)."""
+    row = r.row()
+    dt = float(r.t_s[-1] - r.t_s[-2])
+    rate = float(r.t_ice_min[-1] - r.t_ice_min[-2]) / dt * 60.0
+    return {"strategy": r.name, "kind": _kind(r.name), **{k: row[k] for k in (
+        "exit_t_s", "t_ice_exit_min", "t_ice_final_min", "altitude_lost_m", "h_final_m",
+        "stall_margin_min_deg")}, "throttle_mean": float(np.mean(r.thr)),
+        "ice_rate_end_min_per_min": rate, "t_end_s": float(r.t_s[-1]),
+        "t_ice0_min": float(r.t_ice_min[0])}
+
+
+def weather_strategies(model: Any, log: Any = lambda msg: None
+                       ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The escape strategies in :data:`WEATHER` from each of :data:`WEATHER_STARTS`: the
+    weather-aware descent below the freezing level (IPOPT, ``descend``; first start only), the
+    anti-ice strategy (level, paying the bleed) and the full-throttle climb at the start speed
+    (out of the cloud top where it can).
+
+    Returns
+    -------
+    (numbers, runs)
+        JSON-ready numbers (the sentences' data) and start label -> (runs, layer).
+    """
+    import time
+
+    from ...escape import (
+        EscapeError,
+        EscapeRequest,
+        anti_ice_strategy,
+        escape_start,
+        icing_layer,
+        naive_strategies,
+        solve_escape,
+    )
+    from ...symbolic_model import Model
+    from ...weather import load_weather
+
+    wx = load_weather(WEATHER)
+    m = Model(model.aircraft, model.icing, model.icing_preset, model.control_icing,
+              model.icing_model, wx, model.anti_ice, model.unbled_aircraft)
+    starts, runs_by = [], {}
+    timed: dict[str, Any] | None = None
+    notes = []
+    for i, (scen, t0) in enumerate(WEATHER_STARTS):
+        st = escape_start(m, t0, scen)
+        layer = icing_layer(m, st)
+        label = f"{float(st['xs'][11]):.0f} m, {t0:g} min of ice"
+        runs = [naive_strategies(m, st, 300.0)[0]]  # the climb (the idle descent, to the
+        # floor, is the thesis band's naive reference above)
+        if not m.anti_ice:
+            runs.append(anti_ice_strategy(m, st, 300.0))
+        if i == 0:
+            w0 = time.perf_counter()
+            try:
+                res = solve_escape(m, EscapeRequest(objective="descend"), st, naive=False)
+                runs.insert(0, res.optimal)
+                timed = {"what": f"the descend solve from {label}", "wall_s":
+                         time.perf_counter() - w0, "solve_s": float(res.solve_s),
+                         "build_s": float(res.build_s), "iterations": int(res.iterations),
+                         "n_solves": len(res.solves)}
+                log(f"   escape in {WEATHER} (descend): {timed['wall_s']:.1f} s")
+            except EscapeError as exc:
+                notes.append(f"No weather-aware descent from {label}: {str(exc).rstrip('.')}.")
+        runs_by[label] = (runs, layer)
+        starts.append({"label": label, "scenario": scen, "h0_m": float(st["xs"][11]),
+                       "V0_m_s": float(st["xs"][0]), "t_ice0_min": t0,
+                       "layer_m": [float(layer[0]), float(layer[1])],
+                       "runs": [_run_numbers(r) for r in runs]})
+    return ({"weather": WEATHER, "freezing_level_m": wx.freezing_level_m(),
+             "bleed": float(model.unbled_aircraft.anti_ice_bleed), "starts": starts,
+             "timed": timed, "notes": notes}, runs_by)
 
 
 def compute(ctx: ReportContext) -> EncounterResult:
@@ -70,7 +173,11 @@ def compute(ctx: ReportContext) -> EncounterResult:
     except TrimError as exc:
         raise StageSkipped(f"the encounter scenarios cannot start with this aircraft: {exc}"
                            ) from None
-    return EncounterResult(sec)
+    try:
+        wx, runs = weather_strategies(ctx.model, ctx.log)
+    except (TrimError, ValueError) as exc:  # EscapeError is a ValueError
+        wx, runs = {"error": str(exc)}, None
+    return EncounterResult(sec, wx, runs)
 
 
 def _protection_rows(cases: Any) -> list[dict[str, Any]]:
@@ -120,6 +227,37 @@ def write(ctx: ReportContext, r: EncounterResult, sec: Section) -> None:
         if "escape" in s.figures:
             sec.fig(f"figures/encounter/{s.figures['escape'].name}", _CAPTIONS["escape"],
                     s.figures["escape"].read_bytes())
+    if r.weather is not None:
+        _write_weather(ctx, r, sec)
+
+
+def _write_weather(ctx: ReportContext, r: EncounterResult, sec: Section) -> None:
+    """The strategies in :data:`WEATHER`: sentences, table, one figure per start."""
+    from ...plots.protection import fig_escape
+    from ...tables import markdown_table
+
+    w = r.weather
+    sec.h3("Which escape wins in a weather: a freezing level at 2000 m")
+    if "error" in w:
+        sec.p(f"The strategies in {WEATHER} could not be flown: {w['error']}")
+        return
+    sec.p(f"In the shipped weather `{WEATHER}` (ISA - 2 K, 0 C at 2000 m, a cloud of 0.35 "
+          "g/m^3 and 15 um from 300 to 5000 m; docs/weather.md) the escape knows where the ice "
+          "grows and where it goes away (`casice escape --weather`): it can descend below the "
+          "freezing level where the ice melts, climb out of the cloud top where the iced "
+          "aircraft can, or stay level with anti-ice on and pay the bleed. Each is flown from "
+          "two starts for 300 s: the level flight at 4450 m, and the climb scenario near the "
+          "cloud top.", *(prose.escape_weather(w, i) for i in range(
+              prose.escape_weather_count(w))))
+    rows = [{"start": st["label"], **run} for st in w["starts"] for run in st["runs"]]
+    ctx.write_csv("encounter_escape_weather.csv", rows)
+    sec.table(markdown_table(rows, _WX_COLS, _WX_HDR))
+    for k, (label, (runs, layer)) in enumerate((r.weather_runs or {}).items()):
+        ctx.figure(sec, fig_escape(runs, layer, f"Escapes in {WEATHER} from {label}"),
+                   f"encounter/escape_weather_{k + 1}",
+                   f"The escape strategies in {WEATHER} from {label}: altitude with the icing "
+                   "layer (dotted: the freezing level below, the cloud top above), speed, "
+                   "alpha against the iced stall angle and the ice time.")
 
 
 def summary(ctx: ReportContext, r: EncounterResult) -> dict[str, Any]:
@@ -139,4 +277,6 @@ def summary(ctx: ReportContext, r: EncounterResult) -> dict[str, Any]:
                          "altitude_lost_m": o.altitude_lost_m,
                          "stall_margin_min_deg": o.stall_margin_min_deg,
                          "solve_s": s.escape.solve_s, "notes": list(s.escape_notes)}
+    if r.weather is not None:
+        out["weather_escape"] = r.weather
     return {"encounter": out}
