@@ -1061,6 +1061,11 @@ def _weather_map_texts(n: Mapping[str, Any]) -> list[str]:
                    f"{bind.get(n['binding'], '')}; the weather only sets how fast the ice "
                    "counter gets there, so the minutes of flight are that ice time divided by "
                    "the accretion rate.")
+    env_ft = n.get("envelope_altitude_ft")
+    if env_ft is not None and not env_ft[0] <= n["altitude_m"] / 0.3048 <= env_ft[1]:
+        out.append(f"The study altitude, {n['altitude_m'] / 0.3048:.0f} ft, lies outside the "
+                   f"continuous maximum's {env_ft[0]:.0f}-{env_ft[1]:.0f} ft: the map puts "
+                   "Appendix C's clouds there as if they reached it.")
     for s in n["sats"]:
         sat, fa, sl = s["sat_C"], s["fastest"], s["slowest"]
         if t is not None and t > 0 and fa["rate_min_per_min"] > 0:

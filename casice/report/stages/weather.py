@@ -170,6 +170,7 @@ def compute(ctx: ReportContext) -> WeatherMapResult:
         })
     secs["map"] = time.perf_counter() - t0
     numbers = map_numbers(h, V, base.anti_ice_bleed, t_hi, loss, per_sat, LWC_G_M3[1])
+    numbers["envelope_altitude_ft"] = list(env.pressure_altitude_ft)
     return WeatherMapResult(lwc, mvd, rate, ff, numbers, secs)
 
 
