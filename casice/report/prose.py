@@ -40,6 +40,8 @@ __all__ = [
     "dominant_channel",
     "drag_caveat",
     "encounter",
+    "escape_weather",
+    "escape_weather_count",
     "factor_changes",
     "grading_basis",
     "level_changes",
@@ -55,6 +57,8 @@ __all__ = [
     "trim_loss",
     "uncertainty",
     "verify",
+    "weather_map",
+    "weather_map_count",
     "windows",
 ]
 
@@ -1041,13 +1045,180 @@ def uncertainty(numbers: Mapping[str, Any], index: int) -> Sentence:
                      numbers=numbers, index=index)
 
 
+def _weather_map_texts(n: Mapping[str, Any]) -> list[str]:
+    """The sentences of the "Ice from the weather" section, from its numbers
+    (:func:`casice.report.stages.weather.map_numbers`)."""
+    t, tb, b = _num(n["t_ice_loss_min"]), _num(n["t_ice_loss_bleed_min"]), n["bleed"]
+    where = f"at {_g(n['altitude_m'])} m and {_g(n['speed_m_s'])} m/s"
+    bind = {None: "", "throttle": " (the throttle binds)", "alpha": " (the stall binds)"}
+    out = []
+    if t is None:
+        out.append(f"{where} level flight is never lost within the model's range: it holds at "
+                   f"every ice time up to {_g(n['t_range_min'])} min, so no cloud on the map "
+                   "ends it and the map shows the accretion rate alone.")
+    elif t == 0:
+        out.append(f"{where} level flight cannot be held even clean, whatever the weather.")
+    else:
+        out.append(f"{where} level flight is lost at an ice time of {t:.3f} min"
+                   f"{bind.get(n['binding'], '')}; the weather only sets how fast the ice "
+                   "counter gets there, so the minutes of flight are that ice time divided by "
+                   "the accretion rate.")
+    env_ft = n.get("envelope_altitude_ft")
+    if env_ft is not None and not env_ft[0] <= n["altitude_m"] / 0.3048 <= env_ft[1]:
+        out.append(f"The study altitude, {n['altitude_m'] / 0.3048:.0f} ft, lies outside the "
+                   f"continuous maximum's {env_ft[0]:.0f}-{env_ft[1]:.0f} ft: the map puts "
+                   "Appendix C's clouds there as if they reached it.")
+    for s in n["sats"]:
+        sat, fa, sl = s["sat_C"], s["fastest"], s["slowest"]
+        if t is not None and t > 0 and fa["rate_min_per_min"] > 0:
+            slow = ("never (no ice grows there)" if sl["rate_min_per_min"] <= 0 else
+                    f"{t / sl['rate_min_per_min']:.2f} min (MVD {sl['mvd_um']:.0f} um, LWC "
+                    f"{sl['lwc_g_m3']:.3g} g/m^3)")
+            out.append(f"On the Appendix C continuous maximum's edge at {sat:g} C (its largest "
+                       f"LWC at each MVD) level flight is lost after "
+                       f"{t / fa['rate_min_per_min']:.2f} min at the shortest (MVD "
+                       f"{fa['mvd_um']:.0f} um, LWC {fa['lwc_g_m3']:.3g} g/m^3, "
+                       f"{fa['rate_min_per_min']:.3f} min of ice per minute) and {slow} at the "
+                       "longest.")
+        rime = list(zip(s["edge"]["mvd_um"], s["rime_lwc_g_m3"], strict=True))
+        (m0, r0), (m1, r1) = rime[0], rime[-1]
+        if all(r is None for _, r in rime):
+            kind = ("rime" if min(s["edge"]["freezing_fraction"]) >= 1.0 - 1e-9 else "glaze")
+            out.append(f"At {sat:g} C the accretion is {kind} over the whole map "
+                       f"(LWC up to {_g(n['lwc_max_g_m3'])} g/m^3).")
+        elif r0 is not None and r1 is not None:
+            out.append(f"At {sat:g} C the accretion is rime (freezing fraction 1) below LWC "
+                       f"{r0:.3f} g/m^3 at {m0:.0f} um and {r1:.3f} g/m^3 at {m1:.0f} um, glaze "
+                       "above.")
+        else:
+            known = [(m, r) for m, r in rime if r is not None]
+            out.append(f"At {sat:g} C the rime/glaze boundary (freezing fraction 1) crosses the "
+                       f"map only from MVD {known[0][0]:.0f} to {known[-1][0]:.0f} um.")
+        th = [(m, r) for m, r in zip(s["edge"]["mvd_um"], s["thesis_lwc_g_m3"], strict=True)
+              if r is not None]
+        reach = s["edge_mvd_at_thesis_rate_um"]
+        if not th:
+            out.append(f"The thesis band's 1 min of ice per minute is not reached at {sat:g} C "
+                       f"at any MVD from {m0:.0f} to {m1:.0f} um up to LWC "
+                       f"{_g(n['lwc_max_g_m3'])} g/m^3: the envelope's fastest accretion there "
+                       f"is {fa['rate_min_per_min']:.3f} min of ice per minute.")
+        else:
+            edge = ("nowhere on the envelope's edge" if reach is None else
+                    f"on the envelope's edge from MVD {reach[0]:.0f} to {reach[1]:.0f} um"
+                    if reach[0] != reach[1] else f"on the envelope's edge at MVD {reach[0]:.0f} um")
+            out.append(f"The thesis band's 1 min of ice per minute is, at {sat:g} C, LWC "
+                       f"{th[0][1]:.3f} g/m^3 at {th[0][0]:.0f} um"
+                       + (f" to {th[-1][1]:.3f} g/m^3 at {th[-1][0]:.0f} um" if len(th) > 1
+                          else "")
+                       + f"; the Appendix C continuous maximum reaches it {edge}.")
+    if tb is None:
+        out.append(f"With anti-ice on from the start level flight is never lost anywhere on "
+                   f"the map: the counter does not grow, and with the bleed (thrust x "
+                   f"{1 - b:g}) the aircraft holds level flight at every ice time up to "
+                   f"{_g(n['t_range_min'])} min, so anti-ice switched on at any time keeps it.")
+    elif tb == 0:
+        out.append(f"Anti-ice loses level flight at once everywhere: the bleed alone (thrust x "
+                   f"{1 - b:g}) is too much at this speed and altitude.")
+    else:
+        late = [f"{tb / s['fastest']['rate_min_per_min']:.2f} min at {s['sat_C']:g} C"
+                for s in n["sats"] if s["fastest"]["rate_min_per_min"] > 0]
+        out.append(f"With anti-ice on from the start level flight is never lost anywhere on "
+                   f"the map: the counter does not grow, and with the bleed (thrust x "
+                   f"{1 - b:g}) the aircraft holds level flight up to {tb:.3f} min of ice"
+                   + (f" instead of {t:.3f}" if t is not None and t > 0 else "")
+                   + ("; switched on late it must be on within " + join_words(late)
+                      + " of entering the envelope's fastest cloud" if late else "") + ".")
+    return out
+
+
+def weather_map_count(numbers: Mapping[str, Any]) -> int:
+    """How many sentences :func:`weather_map` makes from these numbers."""
+    return len(_weather_map_texts(numbers))
+
+
+def weather_map(numbers: Mapping[str, Any], index: int) -> Sentence:
+    """Sentence ``index`` of the "Ice from the weather" section, made from its numbers: the
+    loss ice times, the shortest and longest time on the Appendix C edge, the rime/glaze and
+    thesis-band boundaries, and whether anti-ice ever loses level flight."""
+    return _sentence("weather_map", _weather_map_texts(numbers)[index], True,
+                     numbers=numbers, index=index)
+
+
+_ESCAPE_KINDS = {"descent": "the weather-aware descent", "anti-ice": "anti-ice",
+                 "climb": "the full-throttle climb"}
+
+
+def _escape_weather_texts(w: Mapping[str, Any]) -> list[str]:
+    """The sentences comparing the escape strategies in a weather, from their numbers
+    (:func:`casice.report.stages.encounter.weather_strategies`)."""
+    out = []
+    crit = (("t_ice_final_min", "least ice at the end", "{:.2f} min", 0.005),
+            ("altitude_lost_m", "least altitude lost", "{:.0f} m", 0.5),
+            ("exit_t_s", "first out of the icing layer", "{:.0f} s", 0.5),
+            ("throttle_mean", "least thrust (mean throttle)", "{:.3f}", 5e-4),
+            ("ice_rate_end_min_per_min", "ice going away fastest at the end",
+             "{:+.3f} min/min", 5e-4))
+    for st in w["starts"]:
+        lo, hi = st["layer_m"]
+        parts = []
+        for r in st["runs"]:
+            who = _ESCAPE_KINDS[r["kind"]]
+            tail = (f"{r['altitude_lost_m']:.0f} m lost, {r['t_ice_final_min']:.2f} min of ice "
+                    f"at the end, changing at {r['ice_rate_end_min_per_min']:+.3f} min/min")
+            if r["kind"] == "climb" and r["exit_t_s"] is None:
+                parts.append(f"{who} cannot leave the cloud top: holding the start speed it "
+                             f"ends at {r['h_final_m']:.0f} m ({tail})")
+            elif r["exit_t_s"] is None:
+                parts.append(f"{who} stays in the icing layer at mean throttle "
+                             f"{r['throttle_mean']:.3f} ({tail})")
+            else:
+                way = "down" if r["h_final_m"] < lo else "up"
+                parts.append(f"{who} leaves it {way}wards at {r['exit_t_s']:.0f} s and ends at "
+                             f"{r['h_final_m']:.0f} m ({tail})")
+        out.append(f"From {st['label']} the icing layer is {lo:.1f}-{hi:.1f} m: "
+                   + "; ".join(parts) + ".")
+        wins = []
+        for key, what, fmt, tol in crit:
+            vals = [(r[key], r["kind"]) for r in st["runs"] if _num(r[key]) is not None]
+            if not vals:
+                wins.append("none leaves the icing layer" if key == "exit_t_s" else
+                            f"{what}: no data")
+                continue
+            best = min(v for v, _ in vals)
+            who = [_ESCAPE_KINDS[k] for v, k in vals if v <= best + tol]
+            wins.append(f"{what}: {join_words(who)} ({fmt.format(best)})")
+        out.append(f"From {st['label']}, " + "; ".join(wins) + ".")
+    t = w.get("timed")
+    if t is not None:
+        out.append(f"One IPOPT escape was solved in this comparison ({t['what']}): "
+                   f"{t['n_solves']} solve(s), {t['iterations']} iterations, "
+                   f"{t['solve_s']:.1f} s of IPOPT and {t['wall_s']:.1f} s with building and "
+                   "re-simulating it; the other strategies are simulations.")
+    out += list(w.get("notes", ()))
+    return out
+
+
+def escape_weather_count(numbers: Mapping[str, Any]) -> int:
+    """How many sentences :func:`escape_weather` makes from these numbers."""
+    return len(_escape_weather_texts(numbers))
+
+
+def escape_weather(numbers: Mapping[str, Any], index: int) -> Sentence:
+    """Sentence ``index`` comparing the escape strategies in a weather (descent below the
+    freezing level, anti-ice, climb out of the cloud top): what each does and which wins on
+    final ice, altitude, time in the layer and thrust."""
+    return _sentence("escape_weather", _escape_weather_texts(numbers)[index], True,
+                     numbers=numbers, index=index)
+
+
 GENERATORS: dict[str, Callable[..., Sentence]] = {
     f.__name__: f for f in (
         agreement, agrees_level_drop, agrees_level_flight, agrees_most_degraded,
         agrees_trim_loss, compare, compare_series, descent_start, drag_caveat, factor_changes,
         grading_basis, level_changes, level_flight_run, most_degraded, phugoid_damping, pockets,
         recovery, speed_range, trend, trim_loss, windows, level_timeline, dominant_channel,
-        consensus, encounter, abnormal, uncertainty)
+        consensus, encounter, abnormal, uncertainty, weather_map,
+        escape_weather)
 }
 
 

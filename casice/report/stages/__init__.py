@@ -22,11 +22,12 @@ from . import (
     thesis_method,
     trim,
     uncertainty,
+    weather,
 )
 
 __all__ = ["STAGES", "abnormal", "aircraft", "attribution", "comparison", "derivatives",
            "encounter", "exposure", "modes", "scenarios", "textbook", "thesis_method", "trim",
-           "uncertainty"]
+           "uncertainty", "weather"]
 
 
 def _stage(key: str, title: str, mod: object) -> Stage:
@@ -48,4 +49,5 @@ STAGES: list[Stage] = [
     _stage("encounter", "12. During the encounter: live margins, protection and the escape",
            encounter),
     _stage("abnormal", "13. Abnormal conditions in icing: turbulence and failures", abnormal),
+    _stage("weather", "14. Ice from the weather", weather),
 ]
