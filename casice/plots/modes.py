@@ -12,7 +12,8 @@ from ..hq import LevelLimits, dutch_roll_zeta_min, level_limits
 from ..modes_study import ModalPoint, ModalStudy, fallback_label
 from . import CLEAN_ICED_COLORS
 
-__all__ = ["MODE_FIGURES", "fig_cap_chart", "fig_modal_vs_ice", "fig_online_vs_trim"]
+__all__ = ["MODE_FIGURES", "fig_cap_chart", "fig_modal_vs_ice", "fig_online_vs_trim",
+           "mark_outside", "robust_limits"]
 
 _LEVEL_STYLE = {1: ("#2e7d32", "--"), 2: ("#ef8f00", "-."), 3: ("#c62828", ":")}
 _LN2 = math.log(2.0)
@@ -28,9 +29,13 @@ def _attr(mode: str, attr: str) -> _Getter:
     return get
 
 
-def _spiral_tau(pt: ModalPoint) -> float | None:
+def _spiral_root(pt: ModalPoint) -> float | None:
+    """The spiral eigenvalue [1/s] (positive: divergent). Unlike the time constant 1/|lambda|
+    it passes smoothly through zero when the mode turns from divergent to convergent."""
     m = pt.modes.get("spiral")
-    return None if m is None or m.tau_s is None else abs(m.tau_s)
+    if m is None or not m.eigenvalues:
+        return None
+    return float(complex(m.eigenvalues[0]).real)
 
 
 #: Figure key -> (mode, getter, y label, title). Keys are the PNG file stems.
@@ -52,8 +57,9 @@ MODE_FIGURES: dict[str, tuple[str, _Getter, str, str]] = {
                            "Dutch-roll damping (minimum = max(zeta_min, (zeta wn)_min / wn_d))"),
     "roll_time_constant": ("roll", _attr("roll", "tau_s"), "roll-mode time constant tau_R [s]",
                            "Roll-mode time constant (maximum)"),
-    "spiral_time_constant": ("spiral", _spiral_tau, "spiral time constant 1/|lambda_s| [s]",
-                             "Spiral mode (divergent: bound = T2_min / ln 2)"),
+    "spiral_eigenvalue": ("spiral", _spiral_root,
+                          "spiral eigenvalue lambda_s [1/s] (positive: divergent)",
+                          "Spiral mode (divergent: bound lambda_s = ln 2 / T2_min)"),
 }
 
 
@@ -94,12 +100,60 @@ def _bounds(key: str, pts: list[ModalPoint], cls: str, cat: str,
             out.append((lv, "min", np.array([_dutch_roll_zeta_min(L, p) for p in pts])))
         elif key == "roll_time_constant":
             const(lv, "max", L.roll_tau_max_s)
-        elif key == "spiral_time_constant":
-            const(lv, "min", L.spiral_t2_min_s / _LN2)
+        elif key == "spiral_eigenvalue":
+            const(lv, "max", _LN2 / L.spiral_t2_min_s)
     return out
 
 
-def fig_modal_vs_ice(study: ModalStudy, key: str, title: str = "") -> plt.Figure:
+def robust_limits(values: np.ndarray, pad: float = 0.08, k: float = 3.0
+                  ) -> tuple[float, float, np.ndarray]:
+    """Axis limits that hold the bulk of the values, and which values fall outside them.
+
+    The bulk is the 5th-95th percentile range P of the finite values; a value more than ``k``
+    times P beyond that range is an outlier (a root crossing zero, one failed point), drawn
+    by :func:`mark_outside` instead of stretching the axis. Ordinary data, however spread,
+    are never outliers: a value must be three times the bulk's own width away from it.
+
+    Returns
+    -------
+    (lo, hi, outside)
+        Limits and a boolean mask of the values outside them.
+    """
+    v = np.asarray(values, float)
+    ok = np.isfinite(v)
+    out = np.zeros(v.shape, bool)
+    if not ok.any():
+        return 0.0, 1.0, out
+    p5, p95 = (float(x) for x in np.percentile(v[ok], [5, 95]))
+    width = max(p95 - p5, 0.05 * abs(0.5 * (p5 + p95)), 1e-12)
+    out[ok] = (v[ok] < p5 - k * width) | (v[ok] > p95 + k * width)
+    keep = v[ok & ~out]
+    lo, hi = float(keep.min()), float(keep.max())
+    span = hi - lo or max(abs(hi), 1e-9)
+    return lo - pad * span, hi + pad * span, out
+
+
+def mark_outside(ax: plt.Axes, t: np.ndarray, y: np.ndarray, color: str = "k") -> int:
+    """Draw values beyond the axis' y-limits as arrows on its edge, labelled with the value;
+    returns how many there were."""
+    lo, hi = ax.get_ylim()
+    n = 0
+    for ti, yi in zip(t, y, strict=True):
+        if not np.isfinite(yi) or lo <= yi <= hi:
+            continue
+        top = yi > hi
+        ax.annotate(f"{yi:.3g}", (ti, 1.0 if top else 0.0), xycoords=("data", "axes fraction"),
+                    xytext=(0, -14 if top else 14), textcoords="offset points", ha="center",
+                    va="top" if top else "bottom", fontsize=7, color=color,
+                    arrowprops={"arrowstyle": "->", "color": color, "lw": 0.9})
+        n += 1
+    return n
+
+
+def fig_modal_vs_ice(study: ModalStudy, key: str, title: str = "",
+                     others: dict[str, ModalStudy] | None = None,
+                     t_data_end_min: float | None = None,
+                     t_max_min: float | None = None) -> plt.Figure:
     """One modal parameter vs ice time with the Level 1/2/3 boundaries of the study's class.
 
     Points of the requested trim are drawn as a line with dots, fallback points (past the loss
@@ -113,6 +167,12 @@ def fig_modal_vs_ice(study: ModalStudy, key: str, title: str = "") -> plt.Figure
         One of :data:`MODE_FIGURES`.
     title
         First title line (e.g. the model description).
+    others
+        Label -> the same study on another icing data set, drawn in grey.
+    t_data_end_min
+        End of the icing data [min]: later ice times are shaded (effects held there).
+    t_max_min
+        Last ice time drawn [min] (default: every point of every study).
     """
     if key not in MODE_FIGURES:
         raise ValueError(f"unknown figure {key!r}; valid: {', '.join(MODE_FIGURES)}")
@@ -120,29 +180,52 @@ def fig_modal_vs_ice(study: ModalStudy, key: str, title: str = "") -> plt.Figure
     pts = [p for p in study.graded if mode in p.modes]
     cls, cat = study.condition["aircraft_class"], study.condition["category"]
     phase = study.condition.get("flight_phase")
+
+    def series(st: ModalStudy) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ps = [p for p in st.graded if mode in p.modes
+              and (t_max_min is None or p.t_ice_min <= t_max_min + 1e-9)]
+        return (np.array([p.t_ice_min for p in ps]),
+                np.array([np.nan if get(p) is None else get(p) for p in ps], float),
+                np.array([p.feasible for p in ps], bool))
+
     t = np.array([p.t_ice_min for p in pts])
     y = np.array([np.nan if get(p) is None else get(p) for p in pts], float)
     req = np.array([p.feasible for p in pts], bool)
     bounds = _bounds(key, pts, cls, cat, phase)
     fig, (ax, az) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [3, 2]})
     fb_name = fallback_label(study.condition.get("fallback"))
+    oth = {name: series(st) for name, st in (others or {}).items()}
     for a in (ax, az):
         a.plot(t[req], y[req], "o-", color=CLEAN_ICED_COLORS[0], ms=4, lw=1.6,
-               label="casice (exact AD)", zorder=5)
+               label="casice (exact AD)" if not oth else "this report's icing data", zorder=5)
         if (~req).any():
             a.plot(t[~req], y[~req], "s--", color=CLEAN_ICED_COLORS[0], ms=4, lw=1.0,
                    mfc="none", label=f"fallback: {fb_name}", zorder=5)
+        for (name, (to, yo, ro)), sty in zip(oth.items(), ("^-", "v-"), strict=False):
+            a.plot(to, yo, sty, color="0.45", ms=3.5, lw=1.0, mfc="none",
+                   label=name + (" (level; then fallback)" if (~ro).any() else ""), zorder=4)
     seen = set()
     for lv, kind, b in bounds:
         color, ls = _LEVEL_STYLE[lv]
         lab = f"Level {lv} {kind}"
         ax.plot(t, b, ls=ls, color=color, lw=1.4, label=lab if lab not in seen else None)
         seen.add(lab)
-    vals = np.concatenate([y] + [b for _, _, b in bounds])
+    vals = np.concatenate([y] + [b for _, _, b in bounds] + [v[1] for v in oth.values()])
     vals = vals[np.isfinite(vals)]
     if vals.size:
+        _, _, far = robust_limits(vals)
+        vals = vals[~far]  # outliers are marked on the edge, not scaled to
         lo, hi = min(vals.min(), 0.0), vals.max()
         ax.set_ylim(lo - 0.05 * (hi - lo), hi + 0.12 * (hi - lo))
+        mark_outside(ax, t, y, CLEAN_ICED_COLORS[0])
+    # the zoom: robust limits over the values, outliers drawn as labelled arrows on the edge
+    zoom = np.concatenate([y] + [v[1] for v in oth.values()])
+    if np.isfinite(zoom).any():
+        zlo, zhi, _ = robust_limits(zoom)
+        az.set_ylim(zlo, zhi)
+        mark_outside(az, t, y, CLEAN_ICED_COLORS[0])
+    t_end = max([float(t.max()) if t.size else 0.0]
+                + [float(v[0].max()) for v in oth.values() if v[0].size])
     if study.binding is not None and study.t_max_min is not None:
         for a in (ax, az):
             a.axvline(study.t_max_min, color="0.4", lw=1, ls="-")
@@ -150,18 +233,27 @@ def fig_modal_vs_ice(study: ModalStudy, key: str, title: str = "") -> plt.Figure
                     xycoords=("data", "axes fraction"), rotation=90, ha="right", va="bottom",
                     fontsize=8, color="0.3")
     for a in (ax, az):
+        if t_data_end_min is not None and t_data_end_min < t_end:
+            a.axvspan(t_data_end_min, t_end, color="0.85", alpha=0.45, lw=0, zorder=0)
         a.set_xlabel("time in icing t_ice [min]")
         a.grid(alpha=0.3)
+    if t_data_end_min is not None and t_data_end_min < t_end:
+        ax.annotate(f"icing data end ({t_data_end_min:g} min): effects held", (t_data_end_min,
+                    0.98), xycoords=("data", "axes fraction"), xytext=(3, 0), fontsize=7,
+                    textcoords="offset points", ha="left", va="top", color="0.35")
     ax.set_ylabel(ylabel)
     az.set_ylabel(ylabel.split(" [")[0].rsplit(" ", 1)[-1] + " [" + ylabel.split(" [")[-1])
     ax.set_title("with MIL-F-8785C Level boundaries", fontsize=9)
     az.set_title("zoom on the casice values", fontsize=9)
-    ax.legend(fontsize=8, loc="best", framealpha=0.9)
+    # the legend below the axes, never over a curve
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", fontsize=8, frameon=False,
+               ncol=4, bbox_to_anchor=(0.5, -0.01))
     c = study.condition
     fig.suptitle(f"{title + chr(10) if title else ''}{what}\n{c['altitude_m']:g} m, "
                  f"{c['speed_m_s']:g} m/s, {c['maneuver']}; MIL-F-8785C Class {cls}, "
                  f"Category {cat}", fontsize=9)
-    fig.tight_layout()
+    nrows = -(-len(ax.get_legend_handles_labels()[1]) // 4)
+    fig.tight_layout(rect=(0, 0.05 + 0.035 * nrows, 1, 1))
     return fig
 
 

@@ -36,6 +36,9 @@ class ReportContext:
         Stage key -> the typed result of each stage that finished.
     log : callable
         ``log(message)`` for progress lines (default: silent).
+    cache : dict
+        Computations stages share beyond their own results (e.g. the model on the other icing
+        data set, :mod:`casice.report.sensitivity`).
     """
 
     model: Model
@@ -45,12 +48,24 @@ class ReportContext:
     category: str = "B"
     results: dict[str, Any] = field(default_factory=dict)
     log: Callable[[str], None] = lambda msg: None
+    cache: dict[str, Any] = field(default_factory=dict)
 
     @property
     def condition(self) -> tuple[float, float]:
         """The study condition: the aircraft's reference altitude [m] and speed [m/s]."""
         ref = self.model.aircraft.reference
         return float(ref.get("h_m", 4450.0)), float(ref.get("V_m_s", 125.0))
+
+    @property
+    def t_held_from_min(self) -> float | None:
+        """The ice time [min] the icing data end at, when every effect is held at its value
+        beyond it up to the model's last ice time (a modelling device the report names
+        wherever it shapes a result); None when nothing is held (extrapolated, or no ice)."""
+        m = self.model
+        if (m.icing_preset == "nominal" or m.beyond_severe != "hold"
+                or not m.t_severe_min < m.t_model_max_min):
+            return None
+        return float(m.t_severe_min)
 
     @property
     def data_dir(self) -> Path:

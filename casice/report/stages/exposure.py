@@ -20,7 +20,7 @@ __all__ = ["ExposureResult", "OnlineGrading", "compute", "sentences", "summary",
 
 #: Modal figures of the whole-exposure study (keys of casice.plots.modes.MODE_FIGURES).
 FIGURES: tuple[str, ...] = ("short_period_frequency", "phugoid_damping", "dutch_roll_damping",
-                            "spiral_time_constant")
+                            "spiral_eigenvalue")
 _MODES = ("short_period", "phugoid", "dutch_roll", "roll", "spiral")
 
 
@@ -168,12 +168,24 @@ def write(ctx: ReportContext, r: ExposureResult, sec: Section) -> None:
     sec.table(markdown_table(wrows, None, ["part", "trim", "from [min]", "to [min]",
                                            "ends at", "flight-path angle [deg]", "points"]))
     sec.p("**Findings over the whole exposure.**", s["worst"], s["levels"])
-    sec.table(md.split("\n\n", 1)[1])
+    if ctx.t_held_from_min is not None:
+        sec.p(f"Two modelling devices shape these results, not physics: past "
+              f"{ctx.t_held_from_min:g} min the icing data end and every effect is held at its "
+              f"{ctx.t_held_from_min:g}-min value (shaded in the figures), so what changes there "
+              f"comes from the flight path alone; and the {fb} is a declared way to keep a trim "
+              "to grade where level flight no longer exists, not what a crew would fly.")
+    from ..changes import changes_table
+    from .modes import other_study
+
+    sec.table(changes_table(r.changes, "last graded"))
     title = ctx.model.aircraft.title
+    other = other_study(ctx)
+    others = {f"{other[0]} icing data": other[1]} if other else None
     for key in FIGURES:
-        ctx.figure(sec, fig_modal_vs_ice(r.study, key, title), f"exposure_{key}",
-                   key.replace("_", " ").capitalize() + " over the whole exposure (hollow "
-                   f"squares: {fb})")
+        ctx.figure(sec, fig_modal_vs_ice(r.study, key, title, others, ctx.t_held_from_min),
+                   f"exposure_{key}", key.replace("_", " ").capitalize() + " over the whole "
+                   f"exposure (hollow squares: {fb}"
+                   + (f"; grey: the {other[0]} icing data set" if other else "") + ")")
     if r.online:
         sec.h3("Online modes along the scenarios, graded")
         sec.p(f"Along each simulated run with live ice the modes from the Jacobian at the "
@@ -200,8 +212,14 @@ def write(ctx: ReportContext, r: ExposureResult, sec: Section) -> None:
 def summary(ctx: ReportContext, r: ExposureResult) -> dict[str, Any]:
     """``summary.json`` entry ``exposure``."""
     s = sentences(ctx, r)
+    from .modes import worst_damping_mode
+
+    xs, lv = r.timeline()
     return {"exposure": {
         "windows": r.windows, "windows_text": s["windows"].text,
+        "damping": r.damping(), "most_degraded_damping": worst_damping_mode(r.damping()),
+        "worst_levels": {m: max((v for v in vals if v is not None), default=None)
+                         for m, vals in lv.items()},
         "t_last_graded_min": r.last.t_ice_min, "trim_kind_last": r.last.trim_kind,
         "last": r.last.to_dict(),
         "most_degraded_text": s["worst"].text, "levels_text": s["levels"].text,

@@ -76,6 +76,11 @@ def compute(ctx: ReportContext) -> ModesResult:
                          aircraft_class=ctx.aircraft_class, category=ctx.category)
     if not study.feasible:
         raise StageSkipped("the condition cannot be trimmed even clean")
+    from ..sensitivity import other_modes, other_name
+
+    if other_name(ctx) is not None:
+        ctx.log(f"   modes vs ice time on the {other_name(ctx)} icing data set")
+        other_modes(ctx, step)
     return ModesResult(study, relative_changes(study), step, ctx.aircraft_class, ctx.category,
                        "drag" in ctx.model.icing.channels)
 
@@ -95,7 +100,45 @@ def sentences(ctx: ReportContext, r: ModesResult) -> dict[str, prose.Sentence]:
     w = worst_damping_mode(damp)
     out["agrees_worst"] = prose.agrees_most_degraded(w, _rel(ph))
     out["agrees_levels"] = prose.agrees_level_drop(r.levels())
+    other = other_study(ctx)
+    if other is not None:
+        name, st = other
+        od = _damping_of(st)
+        t_end = st.graded[-1].t_ice_min
+        out["other_worst"] = prose.most_degraded(od, t_ice_min=t_end)
     return out
+
+
+def other_study(ctx: ReportContext) -> tuple[str, Any] | None:
+    """(name, whole-exposure modal study) on the other icing data set, if computed."""
+    from ..sensitivity import other_name
+
+    st = ctx.cache.get("other_icing.modes")
+    return None if st is None or not st.graded else (str(other_name(ctx)), st)
+
+
+def _damping_of(study: Any) -> dict[str, list[float | None]]:
+    """Mode -> [clean, last graded] damping ratio of a modal study."""
+    from ...modes_study import relative_changes
+
+    rows = {r["mode"]: r for r in relative_changes(study, "graded") if r["parameter"] == "zeta"}
+    return {m: [rows[m]["clean"], rows[m]["last"]] for m in DAMPED_MODES if m in rows}
+
+
+def short_period_margins(r: ModesResult, point: Any) -> dict[str, Any]:
+    """The short period's CAP and damping ratio at a point against their Level 1 bounds
+    (MIL-F-8785C 3.2.2.1.1 and 3.2.2.1.2 for the study's class and category)."""
+    from ...hq import level_limits
+
+    L = level_limits(r.aircraft_class, r.category, 1)
+    sp = point.modes.get("short_period")
+    return {"t_ice_min": point.t_ice_min, "cap": point.cap,
+            "cap_bounds": [L.sp_cap.minimum, L.sp_cap.maximum],
+            "zeta": None if sp is None else sp.zeta,
+            "zeta_bounds": [L.sp_zeta.minimum, L.sp_zeta.maximum],
+            "cap_clean": r.first.cap,
+            "zeta_clean": r.first.modes["short_period"].zeta
+            if "short_period" in r.first.modes else None}
 
 
 def _rel(pair: list[float | None]) -> float | None:
@@ -126,11 +169,19 @@ def write(ctx: ReportContext, r: ModesResult, sec: Section) -> None:
           "parameter with the Level 1/2/3 boundaries (left) and zoomed (right).")
     phugoid = [] if worst_damping_mode(r.damping()) == "phugoid" else [s["phugoid"]]
     sec.p("**Findings.**", s["worst"], *phugoid, s["levels"])
-    sec.table(md.split("\n\n", 1)[1])
+    other = other_study(ctx)
+    if other is not None:
+        sec.p(f"**The icing data set.** The same study on the {other[0]} data set is drawn grey "
+              "in the figures.", s["other_worst"])
+    from ..changes import changes_table
+
+    sec.table(changes_table(r.changes, "last trimmable"))
     title = ctx.model.aircraft.title
+    others = {f"{other[0]} icing data": other[1]} if other else None
     for key in MODE_FIGURES:
-        ctx.figure(sec, fig_modal_vs_ice(r.study, key, title), f"modes_{key}",
-                   key.replace("_", " ").capitalize() + " vs ice time")
+        ctx.figure(sec, fig_modal_vs_ice(r.study, key, title, others, ctx.t_held_from_min),
+                   f"modes_{key}", key.replace("_", " ").capitalize() + " vs ice time"
+                   + (f" (grey: the {other[0]} icing data set)" if other else ""))
     ctx.figure(sec, fig_cap_chart(r.study, title), "cap_chart",
                f"Short-period frequency vs n/alpha with the Category {r.category} CAP boundaries"
                " (Figure 77 analogue)")
@@ -144,8 +195,18 @@ def summary(ctx: ReportContext, r: ModesResult) -> dict[str, Any]:
     worst_text = s["worst"].text
     if w != "phugoid" and "phugoid" in damp:
         worst_text += " " + s["phugoid"].text
+    other = other_study(ctx)
+    alt = None
+    if other is not None:
+        name, st = other
+        od = _damping_of(st)
+        alt = {"icing_model": name, "t_end_min": st.graded[-1].t_ice_min,
+               "trim_kind_end": st.graded[-1].trim_kind, "damping": od,
+               "dutch_roll": od.get("dutch_roll")}
     return {"modes": {
         "aircraft_class": r.aircraft_class, "category": r.category,
+        "damping": damp, "other_icing": alt,
+        "short_period_margins": short_period_margins(r, r.last),
         "t_last_trimmable_min": r.last.t_ice_min,
         "clean": r.first.to_dict(), "last": r.last.to_dict(),
         "most_degraded_damping": w,
