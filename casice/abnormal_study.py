@@ -183,7 +183,7 @@ def run_summary(res: Any, z_names: tuple[str, ...] = ()) -> AbnormalRun:
         float(res.t[-1]), s["V_initial_m_s"], s["V_min_m_s"], s["altitude_lost_m"],
         d(float(np.max(y["alpha"]))),
         s["stall_margin_min_deg"], float(np.std(nz)), float(np.max(np.abs(nz - np.mean(nz)))),
-        float(np.sqrt(np.mean((xs[:, 11] - xs[0, 11]) ** 2))), s["throttle_saturated_t_s"],
+        float(np.sqrt(np.mean((xs[:, 11] - xs[0, 11]) ** 2))), _first_saturated(res),
         float(u[0, 5]), tuple(fails),
         {"de_L": (d(float(u[:, 0].min())), d(float(u[:, 0].max()))),
          "de_R": (d(float(u[:, 1].min())), d(float(u[:, 1].max())))},
@@ -297,8 +297,19 @@ def abnormal_section(out_dir: str | Path | None = None, *,
     return replace(sec, text=tuple(sentences_from(section_numbers(sec))))
 
 
+#: A throttle within this of full travel (1) counts as saturated: 0.1 % of its travel, less
+#: than a figure shows (the command approaches the stop asymptotically under the speed hold).
+THROTTLE_SATURATION_TOL = 1e-3
+
+
+def _first_saturated(res: Any) -> float | None:
+    """First flight time [s] a throttle is within THROTTLE_SATURATION_TOL of full travel."""
+    i = np.flatnonzero(np.max(res.u[:, 5:7], axis=1) >= 1.0 - THROTTLE_SATURATION_TOL)
+    return float(res.t[i[0]]) if i.size else None
+
+
 def _t(t: float | None) -> str:
-    return "-" if t is None else f"{t:.0f} s ({t / 60:.2f} min)"
+    return "-" if t is None else f"t = {t:.0f} s of flight"
 
 
 def section_numbers(sec: AbnormalSection) -> dict[str, Any]:
@@ -342,8 +353,10 @@ def sentences(sec: AbnormalSection) -> list[str]:
             f"({100 * rel:+.1f} %, {why}), the altitude by "
             f"{c.h_rms_m:.1f} m and {i.h_rms_m:.1f} m RMS.")
         sat = (f"iced, the trim throttle is already {i.throttle_initial:.2f}, and the speed "
-               "hold, flying on the gusty airspeed, first reaches the limit at "
-               f"{_t(i.throttle_saturated_t_s)}" if i.throttle_saturated_t_s is not None
+               "hold, flying on the gusty airspeed, first reaches the limit (within "
+               f"{THROTTLE_SATURATION_TOL:g} of full travel) at {_t(i.throttle_saturated_t_s)}"
+               f", the run ending at {i.t_ice_final_min:.2f} min of ice"
+               if i.throttle_saturated_t_s is not None
                else "")
         if sec.has_stall:
             d = i.stall_margin_min_deg - c.stall_margin_min_deg

@@ -48,8 +48,8 @@ plant of :func:`casice.simulate.augmented_dynamics`, 0.02 s steps, switched coun
 :attr:`EscapeResult.resim_error` gives the largest state differences (the collocation's
 discretization error, and the counter's smoothing), :func:`constraint_violations` the worst
 violation of each constraint over the nodes. Naive strategies
-(:func:`naive_strategies`: a full-throttle climb and an idle descent, each holding the start
-speed on the elevator) are simulated the same way for comparison.
+(:func:`naive_strategies`: a full-throttle attempt to climb and an idle descent, each holding
+the start speed on the elevator) are simulated the same way for comparison.
 """
 
 from __future__ import annotations
@@ -693,7 +693,7 @@ def naive_strategies(model: Model, start: dict[str, np.ndarray], duration_s: flo
     plant = plant_step(model, dt)
     band = icing_layer(model, start)
     out = []
-    for name, thr in (("full-throttle climb at the start speed", float(hi[5])),
+    for name, thr in (("full-throttle attempt to climb at the start speed", float(hi[5])),
                       ("idle descent at the start speed", float(lo[5]))):
         z = ca.SX.sym("z", 14)
         x = z[:13]

@@ -194,5 +194,70 @@ def test_bad_input_shows_message_not_traceback(page):
     page.wait_for_function("() => document.querySelector('#setup-error').innerText === ''")
 
 
+def test_pole_plot_marks_every_pole_outside_its_range(page):
+    """The pole plot stays zoomed on the focus mode's Level regions; every current pole
+    outside that range is drawn as a labelled arrow on the edge (issue 25: the roll pole
+    lay outside the range while the legend listed it)."""
+    from casice.explore.browser import move_slider, wait_for_panels
+
+    move_slider(page, 2.0)
+    wait_for_panels(page, 2.0)
+    fig = page.evaluate("""() => { const g = document.querySelector('#poles-graph .js-plotly-plot');
+        return {data: g.data.map(t => ({name: t.name, meta: t.meta || null,
+                  x: t.x ? Array.from(t.x) : [], y: t.y ? Array.from(t.y) : [],
+                  text: t.text ? Array.from(t.text) : [],
+                  symbol: t.marker ? t.marker.symbol : null})),
+                xr: g.layout.xaxis.range, yr: g.layout.yaxis.range}; }""")
+    (x0, x1), (y0, y1) = fig["xr"], fig["yr"]
+    outside = [(t["name"], x, y) for t in fig["data"] if t["symbol"] == "x"
+               for x, y in zip(t["x"], t["y"], strict=True)
+               if not (x0 <= x <= x1 and y0 <= y <= y1)]
+    assert outside, "expected the roll pole outside the short-period view"
+    marks = [t for t in fig["data"] if t["meta"] == "off-range"]
+    assert len(marks) == 1 and len(marks[0]["x"]) == len(outside)
+    for name, x, _y in outside:
+        assert any(name in txt and f"{x:.3g}" in txt for txt in marks[0]["text"]), (name, x)
+    for x, y in zip(marks[0]["x"], marks[0]["y"], strict=True):  # drawn inside the view
+        assert x0 <= x <= x1 and y0 <= y <= y1
+
+
+def test_enter_in_the_ice_time_box_applies_it(page):
+    """Typing an ice time and pressing Enter updates every panel, without leaving the box."""
+    from casice.explore.browser import wait_for_panels
+
+    box = page.locator("#ice-box")
+    box.fill("4")
+    box.press("Enter")
+    wait_for_panels(page, 4.0, timeout_ms=120000)
+    assert page.evaluate("() => document.activeElement.id") == "ice-box"
+    thumb = page.locator("#ice-slider [role=slider]")
+    assert float(thumb.get_attribute("aria-valuenow")) == 4.0
+    assert "t_ice = 4.0 min" in page.locator("#trim-status").inner_text()
+
+
+def test_fly_from_the_fallback_descent_when_it_is_selected(page):
+    """At 4 min level flight is lost; with the fallback selected, Fly starts from the fallback
+    descent the panels show instead of failing with 'initial trim failed (throttle)'."""
+    from casice.explore.browser import wait_for_panels
+
+    page.locator("#fallback label", has_text="full-throttle descent").click()
+    page.wait_for_function("() => { const s = document.querySelector('#trim-status');"
+                           " return s && s.getAttribute('data-trim-kind') === 'fallback-descent'"
+                           "; }", timeout=120000)
+    wait_for_panels(page, 4.0)
+    gamma = float(page.locator("#trim-status").inner_text().split("γ = ")[1].split(" deg")[0])
+    page.click("#fly-run")
+    page.wait_for_function("() => { const s = document.querySelector('#fly-status');"
+                           " return s && s.innerText.includes('at the ice time'); }",
+                           timeout=180000)
+    text = page.locator("#fly-status").inner_text()
+    assert "initial trim failed" not in text, text
+    note = page.locator("#fly-fallback").inner_text()
+    assert f"γ = {gamma - 0.05:+.2f} deg" in note, (note, gamma)
+    page.locator("#fallback label", has_text="no trim").click()
+    page.wait_for_function("() => document.querySelector('#trim-status')"
+                           ".getAttribute('data-trim-kind') === 'infeasible'", timeout=120000)
+
+
 def test_no_console_errors(page):
     assert page.console_errors == []

@@ -85,20 +85,22 @@ def test_summary_agrees_with_modes_cli(report, capsys):
 
 
 def test_report_sections_all_present(report):
+    """The main flow first, then the reference material in the appendix (issue 25)."""
     md = (report / "report.md").read_text()
-    for n, title in enumerate(["The aircraft and the icing model", "Derivative verification",
-                               "Trim vs ice time", "Modes and handling qualities",
-                               "Flight scenarios", "Modes over the whole exposure",
-                               "Nominal modes vs textbooks",
-                               "The thesis's method beside the exact one",
-                               "Which icing channel moves which mode",
-                               "Comparison with the thesis",
-                               "What the answer is worth: uncertain icing factors",
-                               "During the encounter: live margins, protection and the escape",
-                               "Abnormal conditions in icing: turbulence and failures",
-                               "Performance of this run"],
-                              start=1):
-        assert f"## {n}. {title}" in md
+    main = ["The aircraft and the icing model", "Trim vs ice time", "Modes and handling qualities",
+            "Flight scenarios", "Modes over the whole exposure",
+            "Which icing channel moves which mode", "Comparison with the thesis",
+            "What the answer is worth: uncertain icing factors",
+            "During the encounter: live margins, protection and the escape",
+            "Abnormal conditions in icing: turbulence and failures"]
+    appendix = ["Derivative verification", "Nominal modes vs textbooks",
+                "The thesis's method beside the exact one", "Glossary", "Performance of this run"]
+    for n, title in enumerate(main, start=1):
+        assert f"## {n}. {title}" in md, title
+    for n, title in enumerate(appendix):
+        assert f"## {chr(ord('A') + n)}. {title}" in md, title
+    assert md.index("## Key findings") < md.index("## 1. ") < md.index("# Appendix") \
+        < md.index("## A. Derivative verification")
     for name in ("derivatives_clean.csv", "modes_vs_ice.csv", "relative_change.csv",
                  "scenario_level_flight_icing.csv", "scenario_doublets_clean.csv",
                  "modes_whole_exposure.csv", "online_levels.csv", "nominal_modes.md",
@@ -243,3 +245,70 @@ def test_abnormal_conditions_section(report):
         assert len(list(csv.reader(f))) == 1 + len(ab["runs"])
     for fig in ("abnormal_turbulence", "abnormal_failures"):
         assert f"figures/abnormal/{fig}.png" in md
+
+
+def test_key_findings_regenerate_from_summary_json(report):
+    """Each key finding is regenerated from the numbers in summary.json (as verify does for
+    every sentence), and a corrupted number there changes the sentence."""
+    import copy
+
+    from casice.report.findings import finding_text, numbers_from_summary
+
+    summary = json.loads((report / "data" / "summary.json").read_text())
+    found = summary["findings"]
+    assert 5 <= len(found) <= 7
+    topics = [f["topic"] for f in found]
+    assert {"loss", "modes", "stall", "dataset", "uq", "thesis_agrees",
+            "thesis_differs"} <= set(topics)
+    nums = numbers_from_summary(summary)
+    md = (report / "report.md").read_text()
+    for f in found:
+        assert finding_text(f["topic"], nums[f["topic"]]) == f["text"], f["topic"]
+        assert f["text"] in md
+    corrupt = {"loss": ("trim", "t_trim_lost_min", 0.5),
+               "uq": ("uncertainty", "p_loss_before_3min", 0.1)}
+    for topic, (sec, key, delta) in corrupt.items():
+        bad = copy.deepcopy(summary)
+        v = bad[sec][key]
+        bad[sec][key] = [v[0] + delta, *v[1:]] if isinstance(v, list) else v + delta
+        text = next(f["text"] for f in found if f["topic"] == topic)
+        assert finding_text(topic, numbers_from_summary(bad)[topic]) != text, topic
+    bad = copy.deepcopy(summary)
+    bad["modes"]["damping"]["dutch_roll"][1] *= 0.9
+    assert finding_text("modes", numbers_from_summary(bad)["modes"]) != \
+        next(f["text"] for f in found if f["topic"] == "modes")
+    # the first page: the findings come before the setup and the contents, each linked
+    html = (report / "index.html").read_text()
+    assert html.index("Key findings") < html.index("<nav>")
+    for f in found:
+        assert f"href='#{f['section']}'" in html and f"id='{f['section']}'" in html
+    assert "href='#glossary'" in html.split("<nav>")[0]
+
+
+def test_sentences_agree_with_their_figures(report):
+    """Issue 25's contradictions, each against today's default report."""
+    md = (report / "report.md").read_text()
+    summary = json.loads((report / "data" / "summary.json").read_text())
+    # spiral: no "-42.93 %" while |tau| rises, no "+370.91 %" across the sign change
+    spiral = [ln for ln in md.splitlines() if ln.startswith("| spiral")]
+    assert spiral and all("time constant" not in ln for ln in spiral[:2])
+    assert any("changes sign" in ln for ln in spiral)
+    # section 13: saturation with a stated tolerance, flight time labelled (was "295 s (4.92 min)")
+    ab = md.split("Abnormal conditions in icing", 1)[1]
+    m = re.search(r"first reaches the limit \(within 0.001 of full travel\) at t = (\d+) s of "
+                  r"flight", ab)
+    assert m, ab[:2000]
+    t_sat = float(m.group(1))
+    assert t_sat == pytest.approx(summary["abnormal"]["runs"]["turbulence_ice_3min"]
+                                  ["throttle_saturated_t_s"], abs=0.5)
+    assert t_sat < 120.0  # the figure shows the throttle at the stop from about 25-56 s
+    # section 9 (encounter): the naive full-throttle run that descends is not called a climb
+    enc = md.split("During the encounter", 1)[1].split("Abnormal conditions", 1)[0]
+    assert "full-throttle climb" not in enc and "attempt to climb" in enc
+    # the attribution flown on the descent path says so, with the clean value it changes
+    att = md.split("Which icing channel moves which mode", 1)[1].split("## ", 1)[0]
+    if summary["attribution"]["flight_condition"] != "level":
+        assert "not in level flight" in att and "'clean' values" in att
+    # the icing data's end and the fallback are named where they shape a result
+    assert "icing data end at 5 min" in md and "a modelling device" in md
+    assert "not what a crew would fly" in md

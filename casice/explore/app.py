@@ -15,6 +15,7 @@ import io
 import logging
 import math
 import shutil
+from dataclasses import replace
 from typing import Any
 
 from dash import Dash, Input, Output, State, ctx, dcc, html, no_update
@@ -48,6 +49,10 @@ from .inputs import check_inputs, clicks
 __all__ = ["create_app", "modes_rows", "trim_rows"]
 
 log = logging.getLogger("casice.explore")
+
+#: Fly from the fallback descent this much steeper than the shallowest full-throttle descent
+#: [deg]: exactly at it the trim needs throttle 1.0 to the solver's tolerance and may fail.
+FALLBACK_FLY_MARGIN_DEG = 0.05
 
 _CSS = """
 body { font-family: "DejaVu Sans", Arial, sans-serif; margin: 0; color: #1a1a1a;
@@ -100,20 +105,27 @@ _INDEX = """<!DOCTYPE html>
 _GRAPH_CONFIG = {"displaylogo": False, "toImageButtonOptions": {"format": "png", "scale": 2}}
 
 _PLAY_JS = """
-function(n_clicks, n_intervals, value, disabled) {
+function(n_clicks, n_intervals, box, value, disabled) {
     const trig = (dash_clientside.callback_context.triggered || []).map(t => t.prop_id);
     const nu = dash_clientside.no_update;
     const v0 = (typeof value === "number") ? value : 0;
     if (trig.includes("play.n_clicks")) {
-        if (disabled) { return [v0 >= 10 ? 0 : v0, false, "❚❚ pause"]; }
-        return [nu, true, "▶ play"];
+        if (disabled) { const v = v0 >= 10 ? 0 : v0; return [v, v, false, "❚❚ pause"]; }
+        return [nu, nu, true, "▶ play"];
     }
     if (trig.includes("play-timer.n_intervals")) {
         const v = Math.round((v0 + 0.1) * 10) / 10;
-        if (v >= 10) { return [10, true, "▶ play"]; }
-        return [v, nu, nu];
+        if (v >= 10) { return [10, 10, true, "▶ play"]; }
+        return [v, v, nu, nu];
     }
-    return [nu, nu, nu];
+    if (trig.includes("ice-box.value")) {
+        // Enter (or leaving the box) applies the typed ice time: on the slider's 0.1 min grid
+        if (typeof box !== "number" || !isFinite(box)) { return [nu, nu, nu, nu]; }
+        const v = Math.min(10, Math.max(0, Math.round(box * 10) / 10));
+        return [v, v === box ? nu : v, nu, nu];
+    }
+    if (trig.includes("ice-slider.value")) { return [nu, v0, nu, nu]; }
+    return [nu, nu, nu, nu];
 }
 """
 
@@ -447,12 +459,21 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
         dcc.Store(id="config", storage_type="memory", data=ExploreConfig().to_dict()),
         dcc.Store(id="fly-scenario", storage_type="memory"),
         html.Div(id="header", children=[
-            html.H1("casice explore — glaze-ice degradation of a twin-engine business jet"),
+            html.H1(["casice explore — glaze-ice degradation of a twin-engine business jet ",
+                     html.A("glossary", id="glossary-link", href="/glossary", target="_blank",
+                            style={"fontSize": "13px", "fontWeight": "normal"},
+                            title="Level 1/2/3, CAP, n/alpha, Category B, fallback, ice time, "
+                                  "the channels")]),
             html.Div(id="slider-row", children=[
                 html.Span("ice time t_ice [min]"),
                 html.Div(dcc.Slider(id="ice-slider", min=0, max=10, step=0.1, value=0.0,
                                     marks={i: str(i) for i in range(11)},
-                                    updatemode="mouseup"), className="slider"),
+                                    updatemode="mouseup", allow_direct_input=False),
+                         className="slider"),
+                # typed ice time: applied on Enter or when the box loses focus (debounce)
+                dcc.Input(id="ice-box", type="number", min=0, max=10, step=0.1, value=0.0,
+                          debounce=True, style={"width": "70px"},
+                          **{"aria-label": "ice time [min], Enter applies"}),
                 html.Button("▶ play", id="play", n_clicks=0),
                 dcc.Interval(id="play-timer", interval=350, disabled=True),
             ]),
@@ -461,6 +482,16 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
         html.Div(id="main", children=[_setup(registry), _panels()]),
     ])
     keys = registry.keys
+
+    @app.server.route("/glossary")
+    def glossary_page() -> str:  # the terms of the panels (docs/glossary.md)
+        from ..report.glossary import glossary_html
+
+        return ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>casice "
+                "glossary</title><style>body{font-family:system-ui,Arial,sans-serif;"
+                "max-width:820px;margin:2em auto;line-height:1.45;color:#1a1a1a}"
+                "dt{font-weight:bold;margin-top:.9em}dd{margin-left:1.2em}</style></head>"
+                "<body><h1>casice glossary</h1>" + glossary_html() + "</body></html>")
 
     def config_of(data: Any) -> ExploreConfig:
         check_inputs(configuration=("store", data))
@@ -521,10 +552,11 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
 
     # ---- play ------------------------------------------------------------------------------
     app.clientside_callback(_PLAY_JS, Output("ice-slider", "value"),
+                            Output("ice-box", "value"),
                             Output("play-timer", "disabled"), Output("play", "children"),
                             Input("play", "n_clicks"), Input("play-timer", "n_intervals"),
-                            State("ice-slider", "value"), State("play-timer", "disabled"),
-                            prevent_initial_call=True)
+                            Input("ice-box", "value"), Input("ice-slider", "value"),
+                            State("play-timer", "disabled"), prevent_initial_call=True)
 
     # ---- the slider and the configuration -> every panel -----------------------------------
     @app.callback(Output("status", "children"), Output("trim-message", "children"),
@@ -615,6 +647,18 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
             cfg = config_of(data)
             t = round(ice_of(t_value), 6)
             fields = fly_fields(pi, amp, start, idur, dur, opts)
+            fb_note = None
+            if cfg.fallback != "none" and cfg.maneuver == "level":
+                # the panels show the fallback's trim where level flight is lost: fly from it
+                traj = engine.trajectory(cfg)
+                pt = traj.points[traj.index(t)]
+                if pt.is_fallback and abs(pt.t_ice_min - t) < 1e-6:
+                    g = round(float(pt.trim.gamma_deg) - FALLBACK_FLY_MARGIN_DEG, 3)
+                    cfg = replace(cfg, gamma_deg=g)
+                    fb_note = (f"No level trim at {t:g} min: flown from the fallback, a steady "
+                               f"descent at γ = {g:+.2f} deg ({FALLBACK_FLY_MARGIN_DEG:g} deg "
+                               "steeper than the shallowest full-throttle descent, so that the "
+                               "initial trim keeps some throttle margin).")
             sc, text, note = fly_scenario(cfg, t, fields)
             if note is not None:
                 from ..simulate import model_for_scenario
@@ -647,6 +691,8 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
                         f"{s['alpha_stall_at_alpha_max_deg']:.2f} deg)."))
             if note:
                 msgs.append(html.Div(note, className="hint"))
+            if fb_note:
+                msgs.append(html.Div(fb_note, className="hint", id="fly-fallback"))
             if text is None:
                 msgs.append(html.Div(f"Icing channels {cfg.icing_label}: flown with the app's "
                                      "model of exactly these channels; a scenario file names "

@@ -191,6 +191,41 @@ def _view(traj: Trajectory, focus: str) -> tuple[list[float], list[float]]:
     return [x0, x1], [-ymax, ymax]
 
 
+def _off_range_poles(cur: Any, xr: list[float], yr: list[float]) -> list[dict[str, Any]]:
+    """Poles of the current point outside the plotted range, drawn as arrows on the edge
+    nearest to them and labelled with their value (the view stays zoomed on the focus mode)."""
+    if cur.modal is None:
+        return []
+    xs, ys, text, names, sym = [], [], [], [], []
+    for name, label in MODE_LABELS.items():
+        m = cur.modal.modes.get(name)
+        if m is None:
+            continue
+        for z in m.eigenvalues:
+            if xr[0] <= z.real <= xr[1] and yr[0] <= z.imag <= yr[1]:
+                continue
+            dx, dy = (xr[1] - xr[0]) * 0.03, (yr[1] - yr[0]) * 0.03
+            xs.append(min(max(z.real, xr[0] + dx), xr[1] - dx))
+            ys.append(min(max(z.imag, yr[0] + dy), yr[1] - dy))
+            text.append(f"{label} {z.real:.3g}{z.imag:+.3g}j →" if z.real > xr[1] else
+                        f"← {label} {z.real:.3g}{z.imag:+.3g}j" if z.real < xr[0] else
+                        f"{label} {z.real:.3g}{z.imag:+.3g}j (off scale)")
+            names.append(label)
+            sym.append("triangle-right" if z.real > xr[1] else "triangle-left"
+                       if z.real < xr[0] else "triangle-up" if z.imag > yr[1]
+                       else "triangle-down")
+    if not xs:
+        return []
+    return [{"type": "scatter", "x": xs, "y": ys, "mode": "markers+text", "text": text,
+             "textposition": ["middle right" if x < 0.5 * (xr[0] + xr[1]) else "middle left"
+                              for x in xs],
+             "textfont": {"size": 10, "color": "#333"},
+             "marker": {"symbol": sym, "size": 11, "color": "#333"},
+             "name": "outside the view: " + ", ".join(dict.fromkeys(names)),
+             "hovertemplate": "%{text}<extra>outside the plotted range</extra>",
+             "meta": "off-range"}]
+
+
 def poles_figure(traj: Trajectory, t_ice: float, focus: str = "short_period"
                  ) -> dict[str, Any]:
     """The s-plane: every mode's pole at the ice time, their paths from clean, and the
@@ -235,6 +270,7 @@ def poles_figure(traj: Trajectory, t_ice: float, focus: str = "short_period"
                          "marker": {"symbol": "circle-open", "size": 8, "color": col},
                          "name": f"{label} clean", "legendgroup": name, "showlegend": False,
                          "hovertemplate": f"{label} clean<extra></extra>"})
+    data += _off_range_poles(cur, xr, yr)
     what = MODE_LABELS.get(region_mode, region_mode)
     title = (f"t_ice = {cur.t_ice_min:.1f} min (○ clean); shaded: {what} Levels, "
              f"Class {cfg.aircraft_class} Cat. {cfg.category}")

@@ -33,20 +33,40 @@ def fig_factors_vs_time(model: Model, alpha_deg: float = 3.2, t_max: float = 10.
     """Every derivative alteration factor k(t) (left) and the drag factor kD (right)."""
     t = np.linspace(0.0, t_max, 101)
     s = _factor_series(model, alpha_deg, t)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12.5, 4.6), gridspec_kw={"width_ratios": [3, 2]})
     styles = ["-", "--", "-.", ":"]
-    i = 0
+    # factors with the same history are one line with one label (six factors of 0.9 at 5 min
+    # drawn on top of each other cannot be told apart); each line is labelled at its end
+    groups: dict[tuple[float, ...], list[str]] = {}
     for k, v in s.items():
         if k in ("F_L", "F_m", "CD0"):
             continue
-        ax1.plot(t, v, styles[i % 4], lw=1.8, label=_LABELS.get(k, k))
-        i += 1
+        groups.setdefault(tuple(np.round(v, 9)), []).append(_LABELS.get(k, k))
+    ends = []
+    for i, (vals, names) in enumerate(sorted(groups.items(), key=lambda g: -g[0][-1])):
+        v = np.array(vals)
+        line, = ax1.plot(t, v, styles[i % 4], lw=1.8,
+                         label=f"{', '.join(names)} (k = {v[-1]:.3g})")
+        ends.append((float(v[-1]), ", ".join(names), line.get_color()))
+    # direct labels right of the curves, pushed apart so that none sits on another
+    lo, hi = ax1.get_ylim()
+    gap = 0.045 * (hi - lo)
+    ys = [e[0] for e in ends]
+    for j in range(1, len(ys)):
+        ys[j] = min(ys[j], ys[j - 1] - gap)
+    for (y0, names, col), y in zip(ends, ys, strict=True):
+        ax1.annotate(f"{names}: {y0:.3g}", (t[-1], y0), xytext=(t[-1] * 1.03, y),
+                     textcoords="data", fontsize=7, color=col, va="center",
+                     arrowprops={"arrowstyle": "-", "color": col, "lw": 0.6})
+    ax1.set_xlim(t[0], t[-1] * 1.75)
     ax1.axvline(5.0, color="grey", lw=0.8, ls=":")
+    ax1.annotate("icing data end:\nfactors held", (5.0, 0.02), xycoords=("data", "axes fraction"),
+                 xytext=(3, 0), textcoords="offset points", fontsize=7, color="0.35")
     ax1.set_xlabel("time in icing t_ice [min]")
     ax1.set_ylabel("alteration factor k = C_iced / C_clean [-]")
-    ax1.set_title("derivative factors (linear in time)", fontsize=9)
+    ax1.set_title("derivative factors (linear in time; equal histories share a line)",
+                  fontsize=9)
     ax1.grid(alpha=0.3)
-    ax1.legend(fontsize=7, ncol=2)
     for a, c in zip((0.0, 4.0, 8.0), CLEAN_ICED_COLORS[1::2], strict=False):
         kd = _factor_series(model, a, t)["CD0"]
         ax2.plot(t, kd, color=c, lw=2, label=f"alpha = {a:g} deg")

@@ -19,6 +19,7 @@ __all__ = [
     "Code",
     "Figure",
     "Heading",
+    "KeyFinding",
     "Paragraph",
     "Section",
     "Table",
@@ -77,6 +78,16 @@ class Code:
 
 
 Block = Paragraph | Heading | Figure | Table | Code
+
+
+@dataclass(frozen=True)
+class KeyFinding:
+    """One key finding on the report's first page: its generated sentence and the section it
+    summarises (``key``: the anchor, ``title``: the section's title)."""
+
+    sentence: Sentence
+    key: str
+    title: str
 
 
 @dataclass
@@ -164,7 +175,9 @@ class Section:
 def _inline(text: str) -> str:
     t = html.escape(text)
     t = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", t)
+    t = re.sub(r"(?<![\w*])\*(\S(?:.*?\S)?)\*(?![\w*])", r"<em>\1</em>", t)
     t = re.sub(r"`(.+?)`", r"<code>\1</code>", t)
+    t = re.sub(r"\[([^\]]+)\]\((#[\w-]+|https?://[^)\s]+)\)", r"<a href='\2'>\1</a>", t)
     return t
 
 
@@ -183,7 +196,8 @@ def _md_table_to_html(md: str) -> str:
 
 
 def render_markdown(title: str, intro: Iterable[str | Sentence],
-                    sections: Sequence[Section]) -> str:
+                    sections: Sequence[Section], findings: Sequence[KeyFinding] = (),
+                    appendix_from: str | None = None) -> str:
     """The report as Markdown (figures linked by relative path).
 
     Parameters
@@ -194,14 +208,26 @@ def render_markdown(title: str, intro: Iterable[str | Sentence],
         The introduction paragraph's parts.
     sections
         In order.
+    findings
+        The key findings, shown first, each linked to its section.
+    appendix_from
+        Key of the first section of the appendix (a heading "Appendix" goes before it).
 
     Returns
     -------
     str
     """
-    out = [f"# {title}", "", Paragraph(tuple(intro)).text, ""]
+    out = [f"# {title}", ""]
+    if findings:
+        out += ["## Key findings", ""]
+        out += [f"{i}. {f.sentence.text} ([{f.title}](#{f.key}))"
+                for i, f in enumerate(findings, start=1)]
+        out.append("")
+    out += [Paragraph(tuple(intro)).text, ""]
     for s in sections:
-        out += [f"## {s.title}", ""]
+        if s.key == appendix_from:
+            out += ["# Appendix: reference material", ""]
+        out += [f"<a id=\"{s.key}\"></a>", "", f"## {s.title}", ""]
         if s.status != "ok":
             out += [f"**Stage {s.status}.**", ""]
         for b in s.blocks:
@@ -226,11 +252,18 @@ _CSS = ("body{font-family:system-ui,Segoe UI,Helvetica,Arial,sans-serif;max-widt
         "th{background:#eef2f8}figure{margin:1.2em 0}img{max-width:100%;border:1px solid "
         "#e3e7ee}figcaption{font-style:italic;color:#555}pre{background:#f5f7fa;padding:.6em;"
         "overflow-x:auto}.status{background:#fde8e8;border-left:4px solid #d9534f;"
-        "padding:.5em}nav li{margin:.15em 0}")
+        "padding:.5em}nav li{margin:.15em 0}"
+        ".findings{background:#eef4fb;border-left:5px solid #1f3b73;padding:.3em 1.2em .6em;"
+        "margin:.6em 0 1em}.findings h2{margin-top:.3em;border:none}.findings li{margin:.45em 0;"
+        "font-size:1.02em}.findings a.to{font-size:.85em;white-space:nowrap}"
+        ".setup{font-size:.9em;color:#444}h1{margin-bottom:.3em}h1.appendix{margin-top:2.5em;"
+        "border-top:3px solid #1f3b73;padding-top:.4em}.nav-appendix{margin:.3em 0 0;"
+        "font-weight:bold}nav ul{columns:2;margin:.3em 0}")
 
 
 def render_html(title: str, intro: Iterable[str | Sentence],
-                sections: Sequence[Section]) -> str:
+                sections: Sequence[Section], findings: Sequence[KeyFinding] = (),
+                appendix_from: str | None = None) -> str:
     """The report as one self-contained HTML page (figures embedded as base64 PNG).
 
     Parameters
@@ -241,6 +274,10 @@ def render_html(title: str, intro: Iterable[str | Sentence],
         The introduction paragraph's parts.
     sections
         In order.
+    findings
+        The key findings, shown first, each linked to its section.
+    appendix_from
+        Key of the first section of the appendix (a heading "Appendix" goes before it).
 
     Returns
     -------
@@ -248,12 +285,22 @@ def render_html(title: str, intro: Iterable[str | Sentence],
     """
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>"
              f"{html.escape(title)}</title><style>{_CSS}</style></head><body>",
-             f"<h1>{html.escape(title)}</h1><p>{_inline(Paragraph(tuple(intro)).text)}</p>"
-             "<nav><ul>"]
-    parts += [f"<li><a href='#{s.key}'>{html.escape(s.title)}</a>"
-              f"{'' if s.status == 'ok' else ' (' + s.status + ')'}</li>" for s in sections]
+             f"<h1>{html.escape(title)}</h1>"]
+    if findings:
+        parts.append("<section class='findings' id='key-findings'><h2>Key findings</h2><ol>"
+                     + "".join(f"<li>{_inline(f.sentence.text)} <a class='to' href='#{f.key}'>"
+                               f"&rarr;&nbsp;{html.escape(f.title)}</a></li>" for f in findings)
+                     + "</ol></section>")
+    parts.append(f"<p class='setup'>{_inline(Paragraph(tuple(intro)).text)}</p><nav><ul>")
+    for s in sections:
+        if s.key == appendix_from:
+            parts.append("</ul><p class='nav-appendix'>Appendix: reference material</p><ul>")
+        parts.append(f"<li><a href='#{s.key}'>{html.escape(s.title)}</a>"
+                     f"{'' if s.status == 'ok' else ' (' + s.status + ')'}</li>")
     parts.append("</ul></nav>")
     for s in sections:
+        if s.key == appendix_from:
+            parts.append("<h1 class='appendix'>Appendix: reference material</h1>")
         parts.append(f"<h2 id='{s.key}'>{html.escape(s.title)}</h2>")
         if s.status != "ok":
             parts.append(f"<p class='status'>Stage {html.escape(s.status)}.</p>")

@@ -177,14 +177,15 @@ def _stall(t_min: float, alpha_deg: float, alpha_stall_deg: float, alpha_clean_d
            alpha_stall_clean_deg: float, run_stop: Any = None, run_t_ice_end_min: Any = None,
            run_V_min_m_s: Any = None) -> str:
     m0, m1 = alpha_stall_clean_deg - alpha_clean_deg, alpha_stall_deg - alpha_deg
-    s = (f"The stall margin shrinks from {m0:.1f} to {m1:.1f} deg by the loss of level flight: "
-         f"the stall angle falls from {alpha_stall_clean_deg:.2f} to {alpha_stall_deg:.2f} deg "
-         f"while the trim angle of attack rises from {alpha_clean_deg:.2f} to {alpha_deg:.2f} "
-         f"deg ({float(t_min):.2f} min)")
+    s = (f"The stall margin of level flight shrinks from {m0:.1f} deg clean to {m1:.1f} deg at "
+         f"{float(t_min):.2f} min of ice (the last trimmed point): the stall angle falls from "
+         f"{alpha_stall_clean_deg:.2f} to {alpha_stall_deg:.2f} deg while the trim angle of "
+         f"attack rises from {alpha_clean_deg:.2f} to {alpha_deg:.2f} deg")
     te, v = _f(run_t_ice_end_min), _f(run_V_min_m_s)
     if run_stop == "stall" and te is not None:
-        s += ("; holding altitude beyond it, the level-flight run slows"
-              + (f" to {v:.0f} m/s" if v is not None else "") + f" and stalls at {te:.2f} min")
+        s += ("; holding altitude past the loss, the level-flight run slows"
+              + (f" to {v:.0f} m/s" if v is not None else "")
+              + f" and stalls at {te:.2f} min of ice")
     return s + "."
 
 
@@ -193,10 +194,10 @@ def _dataset(icing_model: Any, other: Any, t_lost_min: Any, other_t_lost_min: An
              other_t_end_min: Any) -> str:
     t, to = _f(t_lost_min), _f(other_t_lost_min)
     here = f"{t:.2f} min" if t is not None else "never"
-    there = (f"after {to:.2f} min" if to is not None else
-             f"never within {float(other_t_studied_max_min or 10):g} min")
+    there = (f"is lost after {to:.2f} min" if to is not None else
+             f"is never lost within {float(other_t_studied_max_min or 10):g} min")
     s = (f"The answer rests on the icing data set: with {other} instead of {icing_model} "
-         f"level flight is lost {there} (against {here})")
+         f"level flight {there} (against {here})")
     if dutch_roll and other_dutch_roll and _f(other_t_end_min) is not None:
         a, b = float(dutch_roll[0]), float(dutch_roll[1])
         c, d = float(other_dutch_roll[0]), float(other_dutch_roll[1])
@@ -229,30 +230,32 @@ def _thesis_agrees(rows: Any) -> str:
     no = [r["thesis"] for r in rows if r["agrees"] == "no"]
     parts = []
     if yes:
-        parts.append("it agrees that " + "; that ".join(_short(x) for x in yes))
+        parts.append("with " + " and ".join(f"'{_short(x)}'" for x in yes))
     if part:
-        parts.append("partly that " + "; ".join(f"{_short(r['thesis'])} ({r['agrees'][7:]}"
-                                                  .rstrip(")") + ")" for r in part))
+        parts.append("partly with " + " and ".join(
+            f"'{_short(r['thesis'])}' {r['agrees'][len('partly '):]}" for r in part))
     if no:
-        parts.append("not that " + "; ".join(_short(x) for x in no))
-    n_yes = len(yes)
-    return (f"Against the thesis ({n_yes} of {len(rows)} findings agree) "
-            + ", ".join(parts) + ".")
+        parts.append("not with " + " and ".join(f"'{_short(x)}'" for x in no))
+    return (f"casice agrees with {len(yes)} of the thesis's {len(rows)} findings: "
+            + "; ".join(parts) + ".")
 
 
 def phugoid_why(exact_change: Any, frozen_change: Any, drag_share: Any, total_change: Any,
-                t_ice_min: Any, frozen_worst: Any = None) -> str:
+                t_ice_min: Any, path: Any = None, t_last_min: Any = None) -> str:
     """Why the phugoid damping grows here while the thesis found it degrading (numbers of
     the thesis-method comparison and the attribution)."""
     e, f = _f(exact_change), _f(frozen_change)
     s = ""
     if e is not None and f is not None:
-        s = (f"the phugoid damping ratio changes by {100 * e:+.1f} % by the loss of level flight "
-             f"with the iced drag in the speed-damping term X_u, but by {100 * f:+.1f} % with "
-             "X_u frozen at its clean value (the `thesis_frozen_XV` variant)")
+        by = f"by {float(t_last_min):.2f} min" if _f(t_last_min) is not None else "in level flight"
+        s = (f"the phugoid damping ratio changes by {100 * e:+.1f} % {by} with the iced drag in "
+             f"the speed-damping term X_u, but by {100 * f:+.1f} % with X_u frozen at its clean "
+             "value (the `thesis_frozen_XV` variant, as a pipeline that does not re-derive X_u "
+             "with ice)")
     d, tot = _f(drag_share), _f(total_change)
     if d is not None and tot is not None and _f(t_ice_min) is not None:
-        s += ("; " if s else "") + (f"at {float(t_ice_min):g} min the drag channel carries "
+        on = f" (on the {path})" if path else ""
+        s += ("; " if s else "") + (f"at {float(t_ice_min):g} min{on} the drag channel carries "
                                     f"{d:+.3g} of its {tot:+.3g} change")
     return s
 

@@ -41,16 +41,19 @@ __all__ = [
     "drag_caveat",
     "encounter",
     "factor_changes",
+    "finding",
     "grading_basis",
     "level_changes",
     "level_flight_run",
     "level_timeline",
     "mode_label",
     "most_degraded",
+    "other_path",
     "phugoid_damping",
     "pockets",
     "recovery",
     "speed_range",
+    "thesis_why",
     "trend",
     "trim_loss",
     "uncertainty",
@@ -1039,13 +1042,67 @@ def uncertainty(numbers: Mapping[str, Any], index: int) -> Sentence:
                      numbers=numbers, index=index)
 
 
+def other_path(what: str, path: str, quantity: str, here: float | None,
+               level: float | None, where_level: str) -> Sentence:
+    """A section flown on another path than level flight says so, with the clean value that
+    differs because of it.
+
+    Parameters
+    ----------
+    what
+        What is flown on the other path ("every variant of this section").
+    path
+        The path ("the full-throttle descent at -5.13 deg").
+    quantity
+        A clean quantity that differs ("the phugoid damping ratio").
+    here, level
+        Its clean value on this path and in level flight.
+    where_level
+        Where the level-flight value is given ("the modes section").
+    """
+    data = {"what": what, "path": path, "quantity": quantity, "here": here, "level": level,
+            "where_level": where_level}
+    h, lv = _num(here), _num(level)
+    text = (f"{what} is flown on {path}, not in level flight, so its 'clean' values are the "
+            "clean aircraft on that path")
+    if h is not None and lv is not None:
+        text += (f": {quantity} is {_g(h)} clean here against {_g(lv)} in level flight "
+                 f"({where_level})")
+    return _sentence("other_path", text + ".", **data)
+
+
+def finding(topic: str, numbers: Mapping[str, Any]) -> Sentence:
+    """One of the report's key findings (:mod:`casice.report.findings`), made from the
+    numbers :func:`casice.report.findings.numbers_from_summary` reads out of ``summary.json``.
+    """
+    from .findings import finding_text
+
+    return _sentence("finding", finding_text(topic, numbers), False, topic=topic,
+                     numbers=dict(numbers))
+
+
+def thesis_why(which: str, numbers: Mapping[str, Any]) -> Sentence:
+    """Why casice differs from the thesis on one finding ("phugoid": the X_u drag term;
+    "short_period": its Level 1 margins), from the thesis-method and attribution numbers."""
+    from .findings import phugoid_why, short_period_why
+
+    fn = {"phugoid": phugoid_why, "short_period": short_period_why}.get(which)
+    if fn is None:
+        raise ValueError(f"unknown difference {which!r}; valid: phugoid, short_period")
+    text = fn(**dict(numbers))
+    if not text:
+        return _sentence("thesis_why", "No numbers explain this difference.", False,
+                         which=which, numbers=dict(numbers))
+    return _sentence("thesis_why", text + ".", True, which=which, numbers=dict(numbers))
+
+
 GENERATORS: dict[str, Callable[..., Sentence]] = {
     f.__name__: f for f in (
         agreement, agrees_level_drop, agrees_level_flight, agrees_most_degraded,
         agrees_trim_loss, compare, compare_series, descent_start, drag_caveat, factor_changes,
         grading_basis, level_changes, level_flight_run, most_degraded, phugoid_damping, pockets,
         recovery, speed_range, trend, trim_loss, windows, level_timeline, dominant_channel,
-        consensus, encounter, abnormal, uncertainty)
+        consensus, encounter, abnormal, uncertainty, finding, thesis_why, other_path)
 }
 
 

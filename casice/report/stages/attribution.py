@@ -84,6 +84,18 @@ def write(ctx: ReportContext, r: AttributionStageResult, sec: Section) -> None:
           "per channel, and one channel at a time, re-trimmed (the remainder is the channels' "
           "interaction). Every variant flies the same path: " + last.describe_condition() + ".",
           *s.values())
+    if last.flight_condition != "level":
+        mo = ctx.results.get("modes")
+        lv = None
+        if mo is not None and "phugoid" in mo.first.modes:
+            lv = mo.first.modes["phugoid"].zeta
+        here = last.clean.values.get("phugoid.zeta")
+        import math
+
+        path = f"the {last.flight_condition} at {math.degrees(last.gamma_rad):.2f} deg"
+        sec.p(prose.other_path("Every variant of this section", path,
+                               "the phugoid damping ratio", here, lv,
+                               "the modes section's clean point"))
     sec.table(markdown_table(r.rows(), ["quantity", "unit", "clean", "iced", "change",
                                         *CHANNELS, "interaction"],
                              ["quantity", "unit", "clean", "iced", "change", *CHANNELS,

@@ -323,9 +323,15 @@ def write(ctx: ReportContext, r: ScenariosResult, sec: Section) -> None:
             sec.p(txt["level_flight"])
         elif name == "exit_icing_climb":
             s = res.summary
+            p = m.icing.params
             sec.p(f"The aircraft climbs out of the icing band; the ice time peaks at "
                   f"{s.t_ice_max_min:.2f} min and is {s.t_ice_final_min:.2f} min at the end. "
-                  f"Outcome: {s.stop_reason}.", *([txt["exit"]] if "exit" in txt else []))
+                  f"Outcome: {s.stop_reason}.", *([txt["exit"]] if "exit" in txt else []),
+                  f"**A device, not physics:** the ice melts because the model's band rule "
+                  f"melts it at {p.melt_rate:g} min per minute anywhere outside "
+                  f"{p.h_min_m:g}-{p.h_max_m:g} m, although the air above the band is colder, "
+                  "not warmer; a weather model of the air's temperature and water content "
+                  "replaces the rule (docs/weather.md).")
         else:
             sec.p(f"{res.scenario.description} Outcome: {res.summary.stop_reason}.")
         ctx.figure(sec, fig_time_history(res, res.scenario.title), name, cap)
@@ -361,7 +367,9 @@ def summary(ctx: ReportContext, r: ScenariosResult) -> dict[str, Any]:
     if lf is not None:
         out["level_flight"] = {
             "text": txt["level_flight"].text, "agrees": txt["agrees_level_flight"].text,
-            "throttle_saturated_t_ice_min": lf.summary.throttle_saturated_t_ice_min}
+            "throttle_saturated_t_ice_min": lf.summary.throttle_saturated_t_ice_min,
+            "stop": lf.stop_reason.split(":")[0], "V_min_m_s": lf.summary.V_min_m_s,
+            "t_ice_end_min": float(lf.xs[-1, 12])}
     return {
         "scenarios": out,
         "doublets": {k: {"t_ice_min": d.t_ice_min, "gamma_deg": d.gamma_deg,
