@@ -473,7 +473,8 @@ def create_app(registry: AircraftRegistry | None = None, engine: Engine | None =
                 # typed ice time: applied on Enter or when the box loses focus (debounce)
                 dcc.Input(id="ice-box", type="number", min=0, max=10, step=0.1, value=0.0,
                           debounce=True, style={"width": "70px"},
-                          **{"aria-label": "ice time [min], Enter applies"}),
+                          placeholder="t_ice [min]"),
+                html.Span("min (Enter applies)", className="hint"),
                 html.Button("▶ play", id="play", n_clicks=0),
                 dcc.Interval(id="play-timer", interval=350, disabled=True),
             ]),
