@@ -347,6 +347,11 @@ def modes_vs_ice(model: Model, altitude_m: float | None = None, speed_m_s: float
         Points where neither trim exists are kept with ``trim_kind`` "infeasible" and the
         binding limits.
     """
+    from .trim import SOLVE_KEYWORDS, check_keywords
+
+    check_keywords("modes_vs_ice", condition, SOLVE_KEYWORDS + (
+        "altitude_m", "speed_m_s", "ice_times_min", "step_s", "maneuver", "fallback",
+        "t_end_min", "aircraft_class", "category", "flight_phase", "progress", "warm_chain"))
     if not (isinstance(step_s, (int, float)) and math.isfinite(step_s) and step_s > 0):
         raise ValueError(f"step_s must be a positive number of seconds, got {step_s!r}")
     if fallback not in FALLBACKS:

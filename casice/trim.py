@@ -1370,15 +1370,44 @@ class Exposure:
     last_trim: TrimResult | None
 
 
-def max_exposure(model: Model | Trimmer, *, t_hi: float | None = None, tol_min: float = 1e-3,
+#: The condition keywords of :meth:`Trimmer.solve` beyond altitude, speed and manoeuvre.
+SOLVE_KEYWORDS: tuple[str, ...] = ("gamma_deg", "bank_deg", "load_factor", "sideslip_deg",
+                                   "failed_engine", "failed_throttle", "throttle", "alpha_deg",
+                                   "mass_kg")
+
+
+def check_keywords(func: str, given: Any, allowed: Any) -> None:
+    """Raise a one-line TypeError for a keyword ``func`` does not take, naming the nearest."""
+    import difflib
+
+    allowed = list(allowed)
+    for k in given:
+        if k not in allowed:
+            near = difflib.get_close_matches(k, allowed, n=1, cutoff=0.5)
+            raise TypeError(f"{func}() got an unexpected keyword {k!r}"
+                            + (f"; did you mean {near[0]!r}?" if near else
+                               f"; valid: {', '.join(allowed)}"))
+
+
+def max_exposure(model: Model | Trimmer, altitude_m: float = 4450.0, speed_m_s: float = 125.0,
+                 maneuver: str = "level", *, t_hi: float | None = None, tol_min: float = 1e-3,
                  **condition: Any) -> Exposure:
     """Longest ice exposure for which a condition stays trimmable, by bisection on t_ice.
 
+    ``altitude_m`` [m], ``speed_m_s`` [m/s] and ``maneuver`` name the condition; ``condition``
+    takes the further keywords of :meth:`Trimmer.solve` (:data:`SOLVE_KEYWORDS`: gamma_deg,
+    bank_deg, load_factor, sideslip_deg, failed_engine, failed_throttle, throttle, alpha_deg,
+    mass_kg); ``t_hi`` [min] ends the search (default the model's last ice time) and
+    ``tol_min`` [min] is the bisection's resolution. A misspelt keyword is a one-line
+    TypeError naming the nearest one.
+
     Returns ``t_max_min = t_hi`` with ``binding=None`` if the condition is trimmable throughout.
     """
+    check_keywords("max_exposure", condition, SOLVE_KEYWORDS + ("altitude_m", "speed_m_s",
+                                                                "maneuver", "t_hi", "tol_min"))
     tr = model if isinstance(model, Trimmer) else Trimmer(model)
     t_hi = tr.model.t_model_max_min if t_hi is None else t_hi
-    base = {"altitude_m": 4450.0, "speed_m_s": 125.0, "maneuver": "level"}
+    base = {"altitude_m": altitude_m, "speed_m_s": speed_m_s, "maneuver": maneuver}
     base.update(condition)
     pos = [base.pop(k) for k in ("altitude_m", "speed_m_s")]
     man = base.pop("maneuver")
