@@ -258,18 +258,22 @@ def fig_modal_vs_ice(study: ModalStudy, key: str, title: str = "",
 
 
 def fig_cap_chart(study: ModalStudy, title: str = "") -> plt.Figure:
-    """Short-period frequency vs n/alpha on log axes with the CAP Level boundaries.
+    """Short-period frequency vs n/alpha: the CAP chart (left) and a zoom on the points (right).
 
     The lines are wn_sp = sqrt(CAP n/alpha) for the study's class and category (Category B:
     CAP 0.085 and 3.6 for Level 1, 0.038 and 10 for Level 2), the points coloured by ice time.
+    The full chart shows where the points sit between the boundaries (its labels at the left
+    edge, clear of the points); the zoom separates the points, labelled with their ice times.
     """
+    from matplotlib.patches import Rectangle
+
     cls, cat = study.condition["aircraft_class"], study.condition["category"]
     pts = [p for p in study.graded if p.n_alpha_g_per_rad and "short_period" in p.modes
            and p.modes["short_period"].wn_rad_s is not None]
     na = np.array([p.n_alpha_g_per_rad for p in pts])
     wn = np.array([p.modes["short_period"].wn_rad_s for p in pts])
     t = np.array([p.t_ice_min for p in pts])
-    fig, ax = plt.subplots(figsize=(7, 6))
+    fig, (ax, az) = plt.subplots(1, 2, figsize=(12.5, 5.6), gridspec_kw={"width_ratios": [1, 1]})
     xs = np.logspace(0, 2, 50)
     for lv in (1, 2):
         L = level_limits(cls, cat, lv)
@@ -277,32 +281,62 @@ def fig_cap_chart(study: ModalStudy, title: str = "") -> plt.Figure:
         for kind, v in zip(("min", "max"), L.sp_cap, strict=True):
             if v is not None:
                 ax.plot(xs, np.sqrt(v * xs), ls=ls, color=color, lw=1.4)
-                ax.annotate(f"Level {lv} {kind}: CAP {v:g}", (xs[-1], math.sqrt(v * xs[-1])),
-                            fontsize=8, color=color, ha="right", va="bottom")
+                x_lab = 1.15
+                ax.annotate(f"Level {lv} {kind}: CAP {v:g}", (x_lab, math.sqrt(v * x_lab)),
+                            fontsize=8, color=color, ha="left",
+                            va="bottom" if kind == "max" else "top", rotation=0)
     req = np.array([p.feasible for p in pts], bool)
     vmin, vmax = (float(t.min()), float(t.max())) if len(pts) else (0.0, 1.0)
-    sc = ax.scatter(na[req], wn[req], c=t[req], cmap="coolwarm", s=30, zorder=5, edgecolor="k",
-                    lw=0.4, vmin=vmin, vmax=vmax, label="requested trim")
+    kw = {"c": None, "cmap": "coolwarm", "s": 30, "zorder": 5, "edgecolor": "k", "lw": 0.4,
+          "vmin": vmin, "vmax": vmax}
+    sc = None
+    for a in (ax, az):
+        sc = a.scatter(na[req], wn[req], **{**kw, "c": t[req]}, label="requested trim")
+        if (~req).any():
+            a.scatter(na[~req], wn[~req], **{**kw, "c": t[~req]}, marker="s",
+                      label=f"fallback: {fallback_label(study.condition.get('fallback'))}")
     if (~req).any():
-        ax.scatter(na[~req], wn[~req], c=t[~req], cmap="coolwarm", s=30, zorder=5, marker="s",
-                   edgecolor="k", lw=0.4, vmin=vmin, vmax=vmax,
-                   label=f"fallback: {fallback_label(study.condition.get('fallback'))}")
-        ax.legend(fontsize=8, loc="upper left")
+        az.legend(fontsize=8, loc="lower right")
     if len(pts):
-        ax.annotate(f"t_ice = 0 (CAP {pts[0].cap:.3g})", (na[0], wn[0]), xytext=(8, 8),
-                    textcoords="offset points", fontsize=8)
-        ax.annotate(f"t_ice = {t[-1]:.2f} min (CAP {pts[-1].cap:.3g})", (na[-1], wn[-1]),
-                    xytext=(-8, -14), textcoords="offset points", fontsize=8, ha="right")
-    cb = fig.colorbar(sc, ax=ax)
+        x0, x1 = float(na.min()), float(na.max())
+        y0, y1 = float(wn.min()), float(wn.max())
+        dx, dy = max(x1 - x0, 0.02 * x1), max(y1 - y0, 0.02 * y1)
+        ax.add_patch(Rectangle((x0 - 0.15 * dx, y0 - 0.15 * dy), 1.3 * dx, 1.3 * dy,
+                               fill=False, ec="0.2", lw=0.8, ls="-", zorder=6))
+        ax.annotate("zoom (right)", (x1 + 0.2 * dx, y1 + 0.2 * dy), fontsize=7, color="0.2")
+        az.set_xlim(x0 - 0.15 * dx, x1 + 0.15 * dx)
+        az.set_ylim(y0 - 0.15 * dy, y1 + 0.15 * dy)
+        # points with the same place (effects held past the data's end) share one label;
+        # the first, the last and about five groups between are labelled, by ice time
+        groups: list[list[int]] = []
+        for k in range(len(pts)):
+            if groups and abs(na[k] - na[groups[-1][0]]) < 1e-9 and \
+                    abs(wn[k] - wn[groups[-1][0]]) < 1e-9:
+                groups[-1].append(k)
+            else:
+                groups.append([k])
+        pick = sorted({0, len(groups) - 1,
+                       *np.linspace(0, len(groups) - 1, 6).round().astype(int)})
+        for g in (groups[i] for i in pick):
+            k0, k1 = g[0], g[-1]
+            when = f"{t[k0]:.3g} min" if k0 == k1 else f"{t[k0]:.3g}-{t[k1]:.3g} min (held)"
+            right = na[k0] > x0 + 0.6 * dx
+            az.annotate(f"{when}, CAP {pts[k0].cap:.3g}", (na[k0], wn[k0]),
+                        xytext=(-7 if right else 7, -3), textcoords="offset points",
+                        fontsize=7, ha="right" if right else "left", va="top")
+    cb = fig.colorbar(sc, ax=az)
     cb.set_label("time in icing t_ice [min]")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlim(1, 100)
     ax.set_ylim(0.1, 100)
-    ax.set_xlabel("load-factor sensitivity n/alpha [g/rad]")
+    for a in (ax, az):
+        a.set_xlabel("load-factor sensitivity n/alpha [g/rad]")
+        a.grid(alpha=0.3, which="both")
     ax.set_ylabel("short-period natural frequency wn_sp [rad/s]")
-    ax.grid(alpha=0.3, which="both")
-    ax.set_title(f"{title + chr(10) if title else ''}Short-period CAP chart, MIL-F-8785C Class "
+    ax.set_title("CAP boundaries (Level 1 inside the green lines)", fontsize=9)
+    az.set_title("zoom on the points (linear axes)", fontsize=9)
+    fig.suptitle(f"{title + chr(10) if title else ''}Short-period CAP chart, MIL-F-8785C Class "
                  f"{cls}, Category {cat}", fontsize=9)
     fig.tight_layout()
     return fig

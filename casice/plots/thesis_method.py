@@ -34,7 +34,8 @@ def _level1_min(lim: Any, key: str | None) -> float | None:
 
 
 def fig_methods_vs_ice(cmp: MethodComparison, title: str = "",
-                       methods: tuple[str, ...] | None = None) -> plt.Figure:
+                       methods: tuple[str, ...] | None = None,
+                       t_data_end_min: float | None = None) -> plt.Figure:
     """wn and zeta of the short period, phugoid and Dutch roll vs ice time, one line per method.
 
     Points where a mode is not identified (e.g. a phugoid of two real roots) are left out and
@@ -53,7 +54,15 @@ def fig_methods_vs_ice(cmp: MethodComparison, title: str = "",
         Figure title (e.g. the model description).
     methods
         Methods to draw (default all).
+    t_data_end_min
+        End of the icing data [min]: marked, later ice times hold every effect.
+
+    The y-limits hold the bulk of the values (:func:`casice.plots.modes.robust_limits`): a
+    value far outside, such as a damping ratio where a variant's root pair nearly coalesces,
+    is drawn as a labelled arrow on the panel's edge instead of stretching the axis.
     """
+    from .modes import mark_outside, robust_limits
+
     meths = tuple(methods) if methods is not None else cmp.methods
     cls, cat = cmp.condition["aircraft_class"], cmp.condition["category"]
     lim1 = level_limits(cls, cat, 1)
@@ -82,6 +91,8 @@ def fig_methods_vs_ice(cmp: MethodComparison, title: str = "",
         vals = np.concatenate(data)
         vals = vals[np.isfinite(vals)]
         if vals.size:
+            _, _, far = robust_limits(vals)
+            vals = vals[~far]  # outliers are marked on the edge below, not scaled to
             lo, hi = float(vals.min()), float(vals.max())
             pad = 0.08 * (hi - lo) if hi > lo else 0.05 * abs(hi) + 1e-6
             lo, hi = lo - pad, hi + pad
@@ -97,6 +108,14 @@ def fig_methods_vs_ice(cmp: MethodComparison, title: str = "",
                     lo, hi = min(lo, b - pad), max(hi, b + pad)
         if vals.size:
             ax.set_ylim(lo, hi)
+            n_out = sum(mark_outside(ax, cmp.series(meth, mode, attr, True)[0],
+                                     cmp.series(meth, mode, attr, True)[1], "0.25")
+                        for meth in meths)
+            if n_out:
+                notes.append(f"{n_out} value(s) beyond the axis: arrows")
+        if t_data_end_min is not None and t_data_end_min < float(t_all.max()):
+            ax.axvline(t_data_end_min, color="0.45", lw=0.9, ls=":",
+                       label=f"icing data end ({t_data_end_min:g} min): effects held")
         if missing:
             notes.append(", ".join(missing) + ": mode not identified (not drawn)")
         if notes:

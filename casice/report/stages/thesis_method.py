@@ -121,7 +121,8 @@ def write(ctx: ReportContext, r: ThesisMethodResult, sec: Section) -> None:
           "linearization; past the loss of level trim every method uses the modal study's "
           "fallback trim, labelled.", s["exact_form"], s["thesis"],
           *[s[k] for k in ("worst_requested", "worst_graded") if k in s])
-    ctx.figure(sec, fig_methods_vs_ice(cmp, ctx.model.describe()), "thesis_method",
+    ctx.figure(sec, fig_methods_vs_ice(cmp, ctx.model.describe(),
+                                       t_data_end_min=ctx.t_held_from_min), "thesis_method",
                "Modal frequency and damping vs ice time: exact (thick) and the thesis pipeline's "
                "variants (dashed); shaded: fallback trim")
     sec.markdown(cmp.to_markdown(times=r.table_times_min))
