@@ -12,7 +12,7 @@ from ..hq import LevelLimits, dutch_roll_zeta_min, level_limits
 from ..modes_study import ModalPoint, ModalStudy, fallback_label
 from . import CLEAN_ICED_COLORS
 
-__all__ = ["MODE_FIGURES", "fig_cap_chart", "fig_modal_vs_ice", "fig_online_vs_trim",
+__all__ = ["MODE_FIGURES", "fig_cap_chart", "fig_modal_vs_ice", "fig_online_vs_trim", "spikes",
            "mark_outside", "robust_limits"]
 
 _LEVEL_STYLE = {1: ("#2e7d32", "--"), 2: ("#ef8f00", "-."), 3: ("#c62828", ":")}
@@ -342,6 +342,20 @@ def fig_cap_chart(study: ModalStudy, title: str = "") -> plt.Figure:
     return fig
 
 
+def spikes(y: np.ndarray, rel: float = 0.1) -> list[int]:
+    """Indices of isolated jumps: a value more than ``rel`` (relative) away from both of its
+    neighbours, on the same side (0.51 -> 0.70 -> 0.50). A trend, however steep, is none."""
+    out = []
+    for k in range(1, len(y) - 1):
+        a, b, c = y[k - 1], y[k], y[k + 1]
+        if not (np.isfinite(a) and np.isfinite(b) and np.isfinite(c)) or b == 0:
+            continue
+        d1, d2 = b - a, b - c
+        if d1 * d2 > 0 and min(abs(d1), abs(d2)) > rel * abs(b):
+            out.append(k)
+    return out
+
+
 def fig_online_vs_trim(study: ModalStudy, records: Sequence, title: str = "") -> plt.Figure:
     """Frequency and damping vs ice time: trim-based modal study (lines) beside the online,
     trim-free linearization along a simulated run (markers)."""
@@ -367,15 +381,30 @@ def fig_online_vs_trim(study: ModalStudy, records: Sequence, title: str = "") ->
             if len(fbs):
                 ax.plot(t_fb, [val(p.modes.get(mode)) for p in fbs], "--", lw=1.5,
                         color=colors[mode], label=f"trim-based (fallback: {fb_name})")
-            ax.plot(t_on, [val(r.modes.get(mode)) for r in records], "o", ms=4, mfc="none",
+            y_on = np.array([val(r.modes.get(mode)) for r in records])
+            ax.plot(t_on, y_on, "o", ms=4, mfc="none",
                     color="k", label="online, along the simulated run")
+            for k in spikes(y_on):
+                ax.plot(t_on[k], y_on[k], "o", ms=11, mfc="none", color="#c62828", mew=1.6,
+                        label="isolated jump (off-trim flight, see note)")
+                ax.annotate(f"jump at {t_on[k]:.2f} min:\nV = {records[k].V_m_s:.0f} m/s, "
+                            "slowing\ntowards the stall", (t_on[k], y_on[k]), xytext=(-8, 8),
+                            textcoords="offset points", ha="right", fontsize=7,
+                            color="#c62828")
             ax.set_ylabel(lab)
             ax.set_title(mode.replace("_", " "), fontsize=9)
             ax.grid(alpha=0.3)
             if i == 1:
                 ax.set_xlabel("time in icing t_ice [min]")
-    axs[0, 0].legend(fontsize=8)
+    handles, labels = [], []
+    for a in axs.flat:
+        for h, lab in zip(*a.get_legend_handles_labels(), strict=True):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, -0.01))
     fig.suptitle(f"{title}\nModes vs ice time: trim-based study and online linearization along "
                  "the level-flight simulation".strip(), fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     return fig

@@ -134,8 +134,15 @@ def fig_modal_history(records, title: str = "") -> plt.Figure:
 
 def fig_compare_responses(results: Mapping[str, object], title: str = "") -> plt.Figure:
     """Pitch, roll and yaw rate, angle of attack, bank and sideslip of several runs overlaid
-    (e.g. doublets clean and after 2, 4, 6 min in icing), coloured from clean to iced."""
-    fig, axs = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
+    (e.g. doublets clean and after 2, 4, 6 min in icing), coloured from clean to iced, above
+    the pilot's input: the elevator, left-aileron and rudder deflections from their trim
+    values (of the first run; the runs share the input)."""
+    fig = plt.figure(figsize=(11, 10.5))
+    gs = fig.add_gridspec(4, 2, height_ratios=[1, 1, 1, 0.8])
+    axs = np.array([[fig.add_subplot(gs[r, c]) for c in range(2)] for r in range(3)])
+    ain = fig.add_subplot(gs[3, :], sharex=axs[0, 0])
+    for ax in axs.flat:
+        ax.sharex(ain)
     panels = [(4, "pitch rate q [deg/s]"), (1, "angle of attack [deg]"),
               (3, "roll rate p [deg/s]"), (6, "bank angle [deg]"),
               (5, "yaw rate r [deg/s]"), (2, "sideslip [deg]")]
@@ -147,10 +154,21 @@ def fig_compare_responses(results: Mapping[str, object], title: str = "") -> plt
             ax.plot(res.t, np.degrees(res.xs[:, j]), color=CLEAN_ICED_COLORS[idx[i]],
                     ls=styles[i % len(styles)], lw=1.3, label=label)
             ax.set_ylabel(lab)
+    if results:
+        first = next(iter(results.values()))
+        u = np.degrees(first.u)  # type: ignore[attr-defined]
+        for col, name, c in ((None, "elevator (mean)", CLEAN_ICED_COLORS[0]),
+                             (2, "left aileron", CLEAN_ICED_COLORS[2]),
+                             (4, "rudder", CLEAN_ICED_COLORS[4])):
+            v = 0.5 * (u[:, 0] + u[:, 1]) if col is None else u[:, col]
+            ain.plot(first.t, v - v[0], color=c, lw=1.4, label=name)  # type: ignore
+        ain.set_ylabel("pilot input:\ndeflection from trim [deg]")
+        ain.legend(fontsize=8, loc="upper right", ncol=3)
+        ain.grid(alpha=0.3)
     for ax in axs.flat:
         ax.grid(alpha=0.3)
-    for ax in axs[-1]:
-        ax.set_xlabel("time [s]")
+        ax.tick_params(labelbottom=False)
+    ain.set_xlabel("flight time t [s]")
     axs[0, 0].legend(fontsize=8, loc="best")
     fig.suptitle(title or "Responses compared", fontsize=10)
     fig.tight_layout()

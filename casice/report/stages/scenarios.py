@@ -349,7 +349,9 @@ def write(ctx: ReportContext, r: ScenariosResult, sec: Section) -> None:
                 sec.p(txt["online"], after)
                 ctx.figure(sec, fig_online_vs_trim(study.study, res.modal, m.aircraft.title),
                            "modes_online_vs_trim", "Trim-based modal study (lines) beside the "
-                           "online linearization along the simulated flight (markers)")
+                           "online linearization along the simulated flight (markers); red "
+                           "rings: isolated jumps of an online value (more than 10 % from both "
+                           "neighbours) as the run slows towards the stall, off any trim")
             elif (name == "level_flight_icing" and r.study_condition is not None
                   and r.level_flight_condition is not None):
                 (h0, v0), (h1, v1) = r.level_flight_condition, r.study_condition
