@@ -59,6 +59,7 @@ def fig_factors_vs_time(model: Model, alpha_deg: float = 3.2, t_max: float = 10.
                      textcoords="data", fontsize=7, color=col, va="center",
                      arrowprops={"arrowstyle": "-", "color": col, "lw": 0.6})
     ax1.set_xlim(t[0], t[-1] * 1.75)
+    ax1.set_xticks(np.arange(0.0, t[-1] + 1e-9, 2.0))
     ax1.axvline(5.0, color="grey", lw=0.8, ls=":")
     ax1.annotate("icing data end:\nfactors held", (5.0, 0.02), xycoords=("data", "axes fraction"),
                  xytext=(3, 0), textcoords="offset points", fontsize=7, color="0.35")

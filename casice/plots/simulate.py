@@ -137,12 +137,9 @@ def fig_compare_responses(results: Mapping[str, object], title: str = "") -> plt
     (e.g. doublets clean and after 2, 4, 6 min in icing), coloured from clean to iced, above
     the pilot's input: the elevator, left-aileron and rudder deflections from their trim
     values (of the first run; the runs share the input)."""
-    fig = plt.figure(figsize=(11, 10.5))
-    gs = fig.add_gridspec(4, 2, height_ratios=[1, 1, 1, 0.8])
-    axs = np.array([[fig.add_subplot(gs[r, c]) for c in range(2)] for r in range(3)])
-    ain = fig.add_subplot(gs[3, :], sharex=axs[0, 0])
-    for ax in axs.flat:
-        ax.sharex(ain)
+    fig, grid = plt.subplots(4, 2, figsize=(11, 10.5), sharex=True,
+                             gridspec_kw={"height_ratios": [1, 1, 1, 0.8]})
+    axs, ains = grid[:3], grid[3]
     panels = [(4, "pitch rate q [deg/s]"), (1, "angle of attack [deg]"),
               (3, "roll rate p [deg/s]"), (6, "bank angle [deg]"),
               (5, "yaw rate r [deg/s]"), (2, "sideslip [deg]")]
@@ -157,18 +154,18 @@ def fig_compare_responses(results: Mapping[str, object], title: str = "") -> plt
     if results:
         first = next(iter(results.values()))
         u = np.degrees(first.u)  # type: ignore[attr-defined]
-        for col, name, c in ((None, "elevator (mean)", CLEAN_ICED_COLORS[0]),
-                             (2, "left aileron", CLEAN_ICED_COLORS[2]),
-                             (4, "rudder", CLEAN_ICED_COLORS[4])):
-            v = 0.5 * (u[:, 0] + u[:, 1]) if col is None else u[:, col]
-            ain.plot(first.t, v - v[0], color=c, lw=1.4, label=name)  # type: ignore
-        ain.set_ylabel("pilot input:\ndeflection from trim [deg]")
-        ain.legend(fontsize=8, loc="upper right", ncol=3)
-        ain.grid(alpha=0.3)
+        for ain in ains:  # the input under each column, on the same time axis
+            for col, name, c in ((None, "elevator (mean)", CLEAN_ICED_COLORS[0]),
+                                 (2, "left aileron", CLEAN_ICED_COLORS[2]),
+                                 (4, "rudder", CLEAN_ICED_COLORS[4])):
+                v = 0.5 * (u[:, 0] + u[:, 1]) if col is None else u[:, col]
+                ain.plot(first.t, v - v[0], color=c, lw=1.4, label=name)  # type: ignore
+            ain.grid(alpha=0.3)
+            ain.set_xlabel("flight time t [s]")
+        ains[0].set_ylabel("pilot input:\ndeflection from trim [deg]")
+        ains[1].legend(fontsize=8, loc="upper right")
     for ax in axs.flat:
         ax.grid(alpha=0.3)
-        ax.tick_params(labelbottom=False)
-    ain.set_xlabel("flight time t [s]")
     axs[0, 0].legend(fontsize=8, loc="best")
     fig.suptitle(title or "Responses compared", fontsize=10)
     fig.tight_layout()
