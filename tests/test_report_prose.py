@@ -293,7 +293,8 @@ def lateral_report(tmp_path_factory):
 def test_report_from_python_follows_class_category_and_the_trim(lateral_report):
     res = lateral_report
     assert res.exit_code == 0 and res.ok, res.summary["stages"]
-    md = res.report_md.read_text()
+    # the glossary appendix defines every class and category; the rest follows the run's
+    md = res.report_md.read_text().split('<a id="glossary"></a>')[0]
     assert "Class I (" in md and "Category A (" in md
     assert "Class II-L" not in md and "Category B" not in md
     tr = res.summary["trim"]

@@ -113,7 +113,7 @@ def other_study(ctx: ReportContext) -> tuple[str, Any] | None:
     """(name, whole-exposure modal study) on the other icing data set, if computed."""
     from ..sensitivity import other_name
 
-    st = ctx.cache.get("other_icing.modes")
+    st = getattr(ctx, "cache", {}).get("other_icing.modes")  # ctx None: sentences alone
     return None if st is None or not st.graded else (str(other_name(ctx)), st)
 
 
