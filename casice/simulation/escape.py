@@ -48,8 +48,8 @@ plant of :func:`casice.simulation.simulate.augmented_dynamics`, 0.02 s steps, sw
 :attr:`EscapeResult.resim_error` gives the largest state differences (the collocation's
 discretization error, and the counter's smoothing), :func:`constraint_violations` the worst
 violation of each constraint over the nodes. Naive strategies
-(:func:`naive_strategies`: a full-throttle climb and an idle descent, each holding the start
-speed on the elevator) are simulated the same way for comparison.
+(:func:`naive_strategies`: a full-throttle attempt to climb and an idle descent, each holding
+the start speed on the elevator) are simulated the same way for comparison.
 """
 
 from __future__ import annotations
@@ -429,7 +429,7 @@ def icing_layer(model: Model, start: dict[str, np.ndarray], step_m: float = 1.0
     xs, p = np.asarray(start["xs"], float), np.asarray(start["p"], float)
     if model.weather.band_from_params:
         return float(p[2]), float(p[3])
-    from .atmosphere import H_MAX_M
+    from ..model.atmosphere import H_MAX_M
 
     h0, V0 = float(xs[11]), float(xs[0])
     h = ca.SX.sym("h")
@@ -694,7 +694,7 @@ def naive_strategies(model: Model, start: dict[str, np.ndarray], duration_s: flo
     plant = plant_step(model, dt)
     band = icing_layer(model, start)
     out = []
-    for name, thr in (("full-throttle climb at the start speed", float(hi[5])),
+    for name, thr in (("full-throttle attempt to climb at the start speed", float(hi[5])),
                       ("idle descent at the start speed", float(lo[5]))):
         z = ca.SX.sym("z", 14)
         x = z[:13]
@@ -720,8 +720,8 @@ def naive_strategies(model: Model, start: dict[str, np.ndarray], duration_s: flo
 
 def anti_ice_model(model: Model) -> Model:
     """The same model with anti-ice on: no growth, available thrust x (1 - b) (the bleed)."""
-    from .ice_protection import bled_aircraft
-    from .symbolic_model import Model as _Model
+    from ..model.ice_protection import bled_aircraft
+    from ..model.symbolic_model import Model as _Model
 
     if model.anti_ice:
         return model

@@ -1,4 +1,5 @@
-"""Floor 0: process plumbing (Ctrl-C and SIGTERM, JIT options, the version).
+"""Floor 0: process plumbing (Ctrl-C and SIGTERM, JIT options, the version) and the glossary
+the report and the explorer share.
 
 Re-exports the public names of its modules, imported on first use (docs/architecture.md).
 """
@@ -8,10 +9,13 @@ from importlib import import_module as _import_module
 #: public name -> the module of this package that defines it
 _EXPORTS: dict[str, str] = {
     "EXIT_CODES": "interrupt",
+    "GLOSSARY": "glossary",
     "JIT_FLAGS": "jit",
     "JitError": "jit",
     "check": "interrupt",
     "exit_status": "interrupt",
+    "glossary_html": "glossary",
+    "glossary_markdown": "glossary",
     "install": "interrupt",
     "jit_options": "jit",
     "pending": "interrupt",
