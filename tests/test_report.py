@@ -195,9 +195,14 @@ def test_every_generated_sentence_matches_its_data_and_is_in_the_report(report):
         assert verify(s), s
         assert s["text"] in md, s["text"]
     # the headline numbers and the sentences that state them are the same numbers
+    # (one trim_loss sentence states the other icing data set's loss, issue 25: it is that
+    # set's number, from summary["trim"]["other_icing"])
+    other = (summary["trim"].get("other_icing") or {}).get("t_trim_lost_min", "none")
     losses = [s for s in sentences if s["kind"] == "trim_loss"]
-    assert losses and all(s["data"]["t_lost_min"] == summary["trim"]["t_trim_lost_min"]
-                          for s in losses)
+    own = [s for s in losses if s["data"]["t_lost_min"] != other]
+    assert own and all(s["data"]["t_lost_min"] == summary["trim"]["t_trim_lost_min"]
+                       for s in own)
+    assert len(losses) - len(own) == (other != "none")
     assert "Class II-L" in md and "Category B" in md
 
 
