@@ -155,7 +155,7 @@ def test_cli_prints_url_and_warns_off_loopback(monkeypatch, capsys):
     from casice.cli import main
 
     calls = []
-    monkeypatch.setattr(server, "build", lambda files: ("app", "engine"))
+    monkeypatch.setattr(server, "build", lambda files, shared=False: ("app", "engine"))
     monkeypatch.setattr(server, "warm", lambda engine, envelope=True: None)
     monkeypatch.setattr(server, "run_dev", lambda *a, **k: calls.append(("dev", a, k)))
     monkeypatch.setattr(server, "run_gunicorn", lambda *a, **k: calls.append(("gunicorn", a, k)))

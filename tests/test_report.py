@@ -255,7 +255,7 @@ def test_encounter_compares_the_escapes_in_a_weather_where_each_wins(report):
     ai = runs_a["anti-ice"]
     assert ai["t_ice_final_min"] == pytest.approx(ai["t_ice0_min"], abs=1e-9)
     assert "first out of the icing layer: the weather-aware descent" in body
-    assert "first out of the icing layer: the full-throttle climb" in body
+    assert "first out of the icing layer: the full-throttle attempt to climb" in body
     assert "least ice at the end: anti-ice" in body
     assert w["timed"]["n_solves"] == 1
     with open(report / "data" / "encounter_escape_weather.csv") as f:

@@ -1148,7 +1148,7 @@ def weather_map(numbers: Mapping[str, Any], index: int) -> Sentence:
 
 
 _ESCAPE_KINDS = {"descent": "the weather-aware descent", "anti-ice": "anti-ice",
-                 "climb": "the full-throttle climb"}
+                 "climb": "the full-throttle attempt to climb"}
 
 
 def _escape_weather_texts(w: Mapping[str, Any]) -> list[str]:

@@ -99,8 +99,8 @@ def weather_strategies(model: Any, log: Any = lambda msg: None
                        ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The escape strategies in :data:`WEATHER` from each of :data:`WEATHER_STARTS`: the
     weather-aware descent below the freezing level (IPOPT, ``descend``; first start only), the
-    anti-ice strategy (level, paying the bleed) and the full-throttle climb at the start speed
-    (out of the cloud top where it can).
+    anti-ice strategy (level, paying the bleed) and the full-throttle attempt to climb at the
+    start speed (out of the cloud top where it can).
 
     Returns
     -------
