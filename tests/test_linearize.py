@@ -194,7 +194,10 @@ def test_mode_figures_have_labelled_axes_and_level_lines(citation):
         fig = fig_modal_vs_ice(st, key)
         ax = fig.axes[0]
         assert "[" in ax.get_ylabel() and "[min]" in ax.get_xlabel()
-        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        # the legend sits below the axes, on the figure (issue 25: never over a curve)
+        legend = ax.get_legend() or (fig.legends[0] if fig.legends else None)
+        assert legend is not None, key
+        labels = [t.get_text() for t in legend.get_texts()]
         if key != "phugoid_frequency":  # the only parameter without a requirement
             assert any(lab.startswith("Level 1") for lab in labels), key
     fig = fig_cap_chart(st)
