@@ -32,6 +32,7 @@ import numpy as np
 from ..io.fileio import atomic_write_bytes
 from ..model.symbolic_model import INPUT_NAMES, INPUT_UNITS, OUTPUT_NAMES, OUTPUT_UNITS, Model
 from ..simulation.simulate import SIM_STATE_NAMES
+from ..trimming.margins import margins as margins_fn
 from .build import API_BASENAME, GEN_BASENAME, TABLES_BASENAME, build_cached, find_compiler
 from .functions import SIM_STATE_UNITS
 from .options import CodegenError, CodegenOptions
@@ -296,7 +297,7 @@ def export_fmu(model: Model, out_dir: str | Path, *, altitude_m: float = 4450.0,
     with tempfile.TemporaryDirectory(prefix="casice-fmu-") as tmp:
         tmpd = Path(tmp)
         # the generated C comes from the build cache (a second export of the model reuses it)
-        res = build_cached(model, options=opts, extra=[model.margins()] if margins else [],
+        res = build_cached(model, options=opts, extra=[margins_fn(model)] if margins else [],
                            cache_dir=cache_dir)
         m_names, m_units = (MARGIN_NAMES, MARGIN_UNITS) if margins else ((), ())
         guid = "{" + str(uuid.UUID(hashlib.sha256(res.key.encode()).hexdigest()[:32])) + "}"
