@@ -86,37 +86,37 @@ nav:
       - api/index.md
       - Model:
           - casice: api/casice.md
-          - casice.symbolic_model: api/symbolic_model.md
-          - casice.aircraft: api/aircraft.md
-          - casice.icing: api/icing.md
-          - casice.atmosphere: api/atmosphere.md
-          - casice.tables: api/tables.md
-          - casice.tomlio: api/tomlio.md
+          - casice.model.symbolic_model: api/symbolic_model.md
+          - casice.model.aircraft: api/aircraft.md
+          - casice.model.icing: api/icing.md
+          - casice.model.atmosphere: api/atmosphere.md
+          - casice.io.tables: api/tables.md
+          - casice.io.tomlio: api/tomlio.md
       - Trim and envelope:
-          - casice.trim: api/trim.md
-          - casice.trim_grid: api/trim_grid.md
-          - casice.trim_study: api/trim_study.md
-          - casice.envelope: api/envelope.md
-          - casice.margins: api/margins.md
+          - casice.trimming.api: api/trim.md
+          - casice.trimming.grid: api/trim_grid.md
+          - casice.analysis.trim_study: api/trim_study.md
+          - casice.trimming.envelope: api/envelope.md
+          - casice.trimming.margins: api/margins.md
       - Linearization and handling qualities:
-          - casice.linearize: api/linearize.md
-          - casice.derivatives: api/derivatives.md
-          - casice.hq: api/hq.md
-          - casice.criteria: api/criteria.md
-          - casice.modes_study: api/modes_study.md
-          - casice.attribution: api/attribution.md
-          - casice.small_perturbation: api/small_perturbation.md
-          - casice.textbook: api/textbook.md
+          - casice.linear.linearize: api/linearize.md
+          - casice.linear.derivatives: api/derivatives.md
+          - casice.hq.grading: api/hq.md
+          - casice.hq.criteria: api/criteria.md
+          - casice.analysis.modes_study: api/modes_study.md
+          - casice.analysis.attribution: api/attribution.md
+          - casice.linear.small_perturbation: api/small_perturbation.md
+          - casice.analysis.textbook: api/textbook.md
       - Simulation:
-          - casice.simulate: api/simulate.md
-          - casice.scenarios: api/scenarios.md
-          - casice.controllers: api/controllers.md
-          - casice.disturbances: api/disturbances.md
-          - casice.abnormal: api/abnormal.md
-          - casice.simext: api/simext.md
-          - casice.escape: api/escape.md
-          - casice.encounter: api/encounter.md
-          - casice.abnormal_study: api/abnormal_study.md
+          - casice.simulation.simulate: api/simulate.md
+          - casice.simulation.scenarios: api/scenarios.md
+          - casice.simulation.controllers: api/controllers.md
+          - casice.simulation.disturbances: api/disturbances.md
+          - casice.simulation.abnormal: api/abnormal.md
+          - casice.simulation.simext: api/simext.md
+          - casice.simulation.escape: api/escape.md
+          - casice.analysis.encounter: api/encounter.md
+          - casice.analysis.abnormal_study: api/abnormal_study.md
       - Generated C, FMU and real time:
           - casice.codegen: api/codegen.md
           - casice.codegen.build: api/codegen_build.md
@@ -128,12 +128,12 @@ nav:
           - casice.codegen.batch: api/codegen_batch.md
           - casice.codegen.trimfile: api/codegen_trimfile.md
           - casice.codegen.fmu: api/codegen_fmu.md
-          - casice.realtime: api/realtime.md
-          - casice.fgnet: api/fgnet.md
+          - casice.codegen.realtime: api/realtime.md
+          - casice.codegen.fgnet: api/fgnet.md
       - Uncertainty and scaling:
-          - casice.uq: api/uq.md
-          - casice.distributed: api/distributed.md
+          - casice.analysis.uq: api/uq.md
+          - casice.analysis.distributed: api/distributed.md
       - Files and infrastructure:
-          - casice.fileio: api/fileio.md
-          - casice.interrupt: api/interrupt.md
-          - casice.jit: api/jit.md
+          - casice.io.fileio: api/fileio.md
+          - casice.util.interrupt: api/interrupt.md
+          - casice.util.jit: api/jit.md
