@@ -216,7 +216,7 @@ def _failed_trim(model: Any, sc: Any, label: str, kind: str, target: str, t_ice:
                       failed_engine=eng, sideslip_deg=0.0, throttle=1.0, gamma_deg=None)
             descent = fb.gamma_deg
         except (TrimError, ValueError):
-            pass
+            pass  # no full-throttle descent either: the failed trim is reported without one
         return FailedTrim(label, t_ice, False, exc.binding, dict(exc.required),
                           descent_deg=descent)
     live = 6 if eng == "left" else 5

@@ -51,7 +51,7 @@ def _umask() -> int:
                 if line.startswith("Umask:"):
                     return int(line.split()[1], 8)
     except (OSError, ValueError, IndexError):
-        pass
+        pass  # no /proc (not Linux) or an unreadable line: read it the portable way below
     with _UMASK_LOCK:  # elsewhere: set and restore (a short window other threads could see)
         old = os.umask(0o022)
         os.umask(old)
@@ -208,7 +208,7 @@ def _dangling(path: Path) -> str | None:
         if stat.S_ISLNK(os.lstat(path).st_mode):
             return os.readlink(path)
     except (OSError, ValueError):
-        pass
+        pass  # nothing there, or not a path the system can stat: not a dangling link
     return None
 
 

@@ -130,7 +130,7 @@ def _remove_temps() -> None:
         try:
             os.unlink(t)
         except OSError:
-            pass
+            pass  # already renamed into place or removed: nothing half-written is left
 
 
 def _watchdog(grace_s: float) -> None:
